@@ -1,0 +1,29 @@
+# Simulation timing (the paper's timing table), terrain and regolith.
+backend: composer            # composer (reference) | batched
+num_envs: 16                 # parallel envs (PPO table)
+physics_timestep: 0.002      # s (timing table)
+control_timestep: 0.02       # s, 50 Hz (timing table)
+episode_steps: 400           # control steps = 8.0 s (timing table)
+gravity: 1.62                # m/s^2, lunar
+slope: 8.0                   # deg, steepest slope; randomization=paper samples [0, slope]
+slope_azimuth: 0.0           # deg, downhill direction relative to the robot's heading
+protrusions:
+  max_count: 12              # protrusion geoms compiled into the arena
+  count: 6                   # protrusions placed per episode (randomization may resample)
+  radius: [0.04, 0.12]       # m, sphere radius range
+  height_fraction: [0.3, 0.7]  # visible cap height / radius
+  placement_radius: 1.2      # m, around the touchdown point, in the slope plane
+soil:                        # regolith, from the paper's soil table (docs/formulation.md)
+  internal_friction_angle: 35.0      # deg; mu = tan(phi). Table value missing: typical lunar 30-50
+  stiffness_modulus: 1500.0          # kPa/m, equivalent stiffness modulus (table: 840-2800)
+  damping_ratio: 0.7                 # contact damping ratio (not in the paper)
+  impedance: 0.95                    # MuJoCo solimp d (constant): contact is linear in depth
+solver:
+  # Pyramidal cone + Newton, no noslip: elliptic/noslip cost 10-20% and change friction by <4%.
+  cone: pyramidal
+  iterations: 50
+  ls_iterations: 20
+  noslip_iterations: 0
+  integrator: Euler          # the only integrator for which MuJoCo's position actuator is
+                             # exactly clip(kp e - kd qdot, +-limit) each physics step
+divergence_velocity: 100.0   # m/s or rad/s: any |qvel| above this ends the episode as physics

@@ -1,0 +1,14 @@
+# No randomization: every episode is the nominal one of conf/env and conf/robot.
+total_mass:           {distribution: fixed, value: "${robot.total_mass}"}
+inertia_scale:        {distribution: fixed, value: 1.0}
+com_offset:           {distribution: fixed, value: 0.0}
+vertical_velocity:    {distribution: fixed, value: 0.5}    # m/s, middle of the paper's 0.3-0.8
+horizontal_velocity:  {distribution: fixed, value: 0.0}
+horizontal_direction: {distribution: fixed, value: 0.0}
+slope:                {distribution: fixed, value: "${env.slope}"}
+slope_azimuth:        {distribution: fixed, value: "${env.slope_azimuth}"}
+protrusion_count:     {distribution: fixed, value: "${env.protrusions.count}"}
+friction_angle:       {distribution: fixed, value: "${env.soil.internal_friction_angle}"}
+stiffness_modulus:    {distribution: fixed, value: "${env.soil.stiffness_modulus}"}
+initial_gap:          {distribution: fixed, value: 0.03}
+attitude_jitter:      {distribution: fixed, value: 0.0}

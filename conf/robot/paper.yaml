@@ -1,0 +1,40 @@
+# The lunar quadruped of the paper's Table 1 (dimensions, masses, joint ranges, spring) and its
+# PD table (Kp, Kd, torque limit). Everything the MJCF builder needs comes from here.
+name: lunar_quadruped
+total_mass: 280.0            # kg, compile-time mass (mid-range); randomization resamples 200-360
+body:
+  size: [1.45, 1.45, 0.4]    # m, length x width x height (Table 1)
+leg:
+  thigh_length: 0.5          # m (Table 1)
+  shank_length: 0.5          # m (Table 1)
+  link_radius: 0.03          # m, capsule radius of thigh/shank (not in the paper; visual + inertia)
+  joint_mass: 3.0            # kg per actuated joint (Table 1): hip-roll motor on the body,
+                             # hip-pitch and knee motors (PFBM drive) on the hip link
+  thigh_mass: 2.1            # kg (Table 1)
+  shank_mass: 1.2            # kg (Table 1)
+  foot_mass: 0.6             # kg (Table 1)
+  foot_radius: 0.1           # m, foot pad sphere; pad area pi r^2 maps soil pressure to force
+  hip_inset: 0.0             # m, hip axes sit at the body's bottom corners
+joint_range_deg:             # Table 1
+  hip_roll: [-90.0, 90.0]
+  hip_pitch: [-90.0, 30.0]
+  knee_pitch: [-180.0, 70.0]
+joint_damping: 0.5           # N m s/rad, passive joint friction (not in the paper; small)
+joint_armature: 0.05         # kg m^2, reflected rotor inertia (not in the paper; stabilizes PD)
+spring:                      # knee tension spring of the PFBM (Table 1)
+  stiffness: 6000.0          # N/m
+  free_length: 0.21          # m; tension-only: no force at or below this length
+  thigh_anchor: 0.30         # m along the thigh from the hip axis
+  shank_anchor: 0.12         # m along the shank from the knee axis
+pd:                          # PD table; applied at the physics rate inside MuJoCo
+  kp: 210.0                  # N m/rad
+  kd: 21.0                   # N m s/rad
+  torque_limit: 140.0        # N m
+gear_ratio: 100.0            # motor rpm = gear_ratio x joint rpm (paper tables report motor speed)
+# Nominal landing posture (rad-free: degrees). At zero the thigh points horizontally outward
+# from the hip and the shank continues it; hip pitch -45 and knee -90 put the foot under the hip
+# with the knee outward, both joints mid-range so the leg can both extend and fold.
+nominal_posture_deg:
+  hip_roll: 0.0
+  hip_pitch: -45.0
+  knee_pitch: -90.0

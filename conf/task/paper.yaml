@@ -1,0 +1,25 @@
+# Limits, terminations, success and phase rules (the paper's limit and success tables).
+limits:
+  lin_acc: {limit: 2.0, abort: 10.2}      # m/s^2, body linear acceleration without gravity
+  ang_acc: {limit: 12.0, abort: 30.0}     # rad/s^2
+  tilt_deg: 20.0                          # body z vs support direction: beyond it -> termination
+success:                                  # stability window (success table)
+  roll_pitch_deg: 2.0
+  normal_velocity: 0.04                   # m/s
+  tangential_velocity: 0.05               # m/s
+  angular_velocity: 0.125                 # rad/s
+  min_clearance: 0.15                     # m
+  contact_ratio: 0.75                     # >= 3 of 4 feet
+  window: 0.9                             # s, held continuously
+  terminate: true                         # a successful landing ends the episode
+buffering:                                # buffering sufficiency (docs/formulation.md)
+  stroke_fraction: 0.5                    # of the stroke needed to stop v_td at the lin_acc limit
+  min_stroke: 0.01                        # m, floor for very slow touchdowns
+phases:
+  rest_velocity: 0.0                      # m/s: dissipation ends when v_n first rises above this
+observation:
+  frame: terrain                          # terrain (support-direction frame) | world
+  contact_force_threshold: 1.0            # N, a foot is in contact above this normal force
+action:                                   # policy output a in [-1, 1]^12 (paper section 5.1)
+  residual: true                          # target = nominal + scale * a; false: a spans the range
+  scale_deg: 25.0                         # residual authority per joint

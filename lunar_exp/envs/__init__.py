@@ -1,0 +1,1 @@
+"""Steppers that feed the landing MDP, wrapped as TorchRL environments."""

@@ -1,0 +1,1 @@
+"""Composer entities: the robot and the lunar terrain arena."""

@@ -1,0 +1,256 @@
+"""One episode's physical parameters: drawn from conf/randomization, written into a MuJoCo
+model, and turned into a contact-consistent initial state.
+
+Everything here works on raw `mujoco.MjModel`/`MjData`, so the composer task (one env) and the
+batched stepper (N models) share it line for line.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from lunar_exp.sim import names as N
+from lunar_exp.sim import robot as R
+from lunar_exp.sim.terrain import (BURIED_DEPTH, soil_friction, soil_stiffness, terrain_height,
+                                   tilt_matrix)
+
+# The draw order of the randomization targets: part of the seed's meaning, so fixed here.
+TARGETS = ("total_mass", "inertia_scale", "com_offset", "vertical_velocity",
+           "horizontal_velocity", "horizontal_direction", "slope", "slope_azimuth",
+           "protrusion_count", "friction_angle", "stiffness_modulus", "initial_gap",
+           "attitude_jitter")
+DISTRIBUTIONS = ("uniform", "integer", "fixed")
+
+
+def _draw(spec, rng: np.random.RandomState, size=None):
+    kind = spec["distribution"]
+    if kind == "fixed":
+        v = float(spec["value"])
+        return v if size is None else np.full(size, v)
+    lo, hi = (float(x) for x in spec["range"])
+    if kind == "uniform":
+        return rng.uniform(lo, hi, size)
+    if kind == "integer":
+        return rng.randint(int(lo), int(hi) + 1, size)
+    raise ValueError(f"unknown distribution {kind!r}; allowed: {DISTRIBUTIONS}")
+
+
+@dataclass
+class Episode:
+    """Physical parameters of one episode (SI units, angles in degrees)."""
+    total_mass: float
+    inertia_scale: float
+    com_offset: np.ndarray          # (2,) m
+    vertical_velocity: float
+    horizontal_velocity: float
+    horizontal_direction: float
+    slope: float
+    slope_azimuth: float
+    protrusion_count: int
+    friction_angle: float
+    stiffness_modulus: float
+    initial_gap: float
+    attitude_jitter: float
+    jitter_axis: float              # deg, direction of the attitude jitter's tilt axis
+    rocks: np.ndarray               # (max_count, 4) slope frame (x, y, z_center, radius)
+
+    @property
+    def tilt(self) -> np.ndarray:
+        return tilt_matrix(self.slope, self.slope_azimuth)
+
+
+def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState) -> Episode:
+    """Draw every randomization target once (fixed order), then the protrusion layout."""
+    v = {}
+    for name in TARGETS:
+        v[name] = _draw(rand_cfg[name], rng, size=2 if name == "com_offset" else None)
+    v["protrusion_count"] = int(v["protrusion_count"])
+    v["jitter_axis"] = rng.uniform(-180.0, 180.0)
+    p = env_cfg.protrusions
+    k = p.max_count
+    # Always draw all max_count rocks so the random stream does not depend on the count.
+    ang = rng.uniform(0, 2 * math.pi, k)
+    rad = p.placement_radius * np.sqrt(rng.uniform(0, 1, k))
+    radius = rng.uniform(*p.radius, k)
+    frac = rng.uniform(*p.height_fraction, k)
+    rocks = np.stack([rad * np.cos(ang), rad * np.sin(ang), (frac - 1) * radius, radius], -1)
+    rocks[v["protrusion_count"]:, 2] = -BURIED_DEPTH
+    return Episode(rocks=rocks, **v)
+
+
+class ModelIndex:
+    """Ids and addresses resolved once by name from a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel):
+        prefix = self._robot_prefix(model)
+        self.prefix = prefix
+
+        def rid(kind, name):
+            i = mujoco.mj_name2id(model, kind, prefix + name)
+            if i < 0:
+                raise KeyError(f"model has no {kind.name} named {prefix + name!r}")
+            return i
+
+        g = mujoco.mjtObj
+        self.torso = rid(g.mjOBJ_BODY, N.TORSO)
+        self.torso_geom = rid(g.mjOBJ_GEOM, N.TORSO_GEOM)
+        free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        if len(free) != 1:
+            raise ValueError("the landing model needs exactly one free joint (the robot's)")
+        self.free_qpos = model.jnt_qposadr[free[0]]
+        self.free_dof = model.jnt_dofadr[free[0]]
+        self.joint_qpos = np.array([model.jnt_qposadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
+        self.joint_dof = np.array([model.jnt_dofadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
+        self.actuators = np.array([rid(g.mjOBJ_ACTUATOR, N.actuator(j)) for j in N.JOINTS])
+        self.feet = np.array([rid(g.mjOBJ_GEOM, N.foot_geom(leg)) for leg in N.LEGS])
+        self.foot_sites = np.array([rid(g.mjOBJ_SITE, N.foot_site(leg)) for leg in N.LEGS])
+        self.plane = mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.TERRAIN_PLANE)
+        rocks = []
+        while (i := mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.protrusion(len(rocks)))) >= 0:
+            rocks.append(i)
+        self.rocks = np.array(rocks, dtype=int)
+        self.terrain = np.array([self.plane, *rocks], dtype=int)
+        self.robot_geoms = np.array([i for i in range(model.ngeom)
+                                     if model.geom_bodyid[i] != 0], dtype=int)
+        # Knee motors act on the PFBM tendon (q_hip_pitch + q_knee); others on their joint.
+        self.knee_slots = np.array([k for k, j in enumerate(N.JOINTS) if j.endswith("knee_pitch")])
+
+    @staticmethod
+    def _robot_prefix(model) -> str:
+        for b in range(model.nbody):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+            if name == N.TORSO or name.endswith("/" + N.TORSO):
+                return name[: -len(N.TORSO)]
+        raise KeyError(f"no body named {N.TORSO!r} in the model")
+
+
+def motor_targets(joint_targets: np.ndarray, idx: ModelIndex) -> np.ndarray:
+    """Joint-space targets (..., 12) -> actuator controls: the PFBM knee motor tracks the
+    shank angle to the hip link, q_hip_pitch + q_knee."""
+    ctrl = np.array(joint_targets, dtype=float, copy=True)
+    ctrl[..., idx.knee_slots] += joint_targets[..., idx.knee_slots - 1]
+    return ctrl
+
+
+def contact_solref(stiffness_n_per_m, damping_ratio: float, calibration: float) -> np.ndarray:
+    """MuJoCo direct solref (-K, -B) for a physical contact stiffness (N/m).
+
+    `calibration` is the robot's measured N/m per unit of solref stiffness
+    (`calibrate_contact`); B = 2 zeta sqrt(K) is a damped oscillator per unit mass."""
+    k = np.asarray(stiffness_n_per_m) / calibration
+    return np.stack([-k, -2.0 * damping_ratio * np.sqrt(k)], -1)
+
+
+def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg, env_cfg,
+                  calibration: float) -> None:
+    """Write the episode's mass, inertia, terrain pose, protrusions and soil into `model`."""
+    m_body = R.body_mass(robot_cfg, ep.total_mass)
+    if m_body <= 0:
+        raise ValueError(f"randomization.total_mass drew {ep.total_mass} kg, below the legs' mass")
+    model.body_mass[idx.torso] = m_body
+    model.body_inertia[idx.torso] = R.box_inertia(m_body, robot_cfg.body.size) * ep.inertia_scale
+    model.body_ipos[idx.torso, :2] = ep.com_offset
+    tilt = ep.tilt
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, tilt.ravel())
+    model.geom_quat[idx.plane] = quat
+    model.geom_pos[idx.plane] = 0.0
+    for gid, rock in zip(idx.rocks, ep.rocks):
+        model.geom_pos[gid] = tilt @ rock[:3]
+        model.geom_size[gid, 0] = rock[3]
+        model.geom_rbound[gid] = rock[3]
+        model.geom_aabb[gid, 3:] = rock[3]
+    model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle)
+    k = soil_stiffness(ep.stiffness_modulus, robot_cfg.leg.foot_radius)
+    model.geom_solref[idx.terrain] = contact_solref(k, env_cfg.soil.damping_ratio, calibration)
+
+
+def _rot_about(axis_xy_deg: float, angle_deg: float) -> np.ndarray:
+    a = math.radians(axis_xy_deg)
+    axis = np.array([math.cos(a), math.sin(a), 0.0])
+    q = np.empty(4)
+    mujoco.mju_axisAngle2Quat(q, axis, math.radians(angle_deg))
+    m = np.empty(9)
+    mujoco.mju_quat2Mat(m, q)
+    return m.reshape(3, 3)
+
+
+def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep: Episode,
+                robot_cfg) -> None:
+    """Contact-consistent initial state: nominal posture, body parallel to the slope (plus the
+    jitter), lowest foot `initial_gap` above the local terrain (protrusions included), the
+    episode's landing velocity, nothing interpenetrating. Ends with mj_forward."""
+    mujoco.mj_resetData(model, data)
+    tilt = ep.tilt
+    rot = tilt @ _rot_about(ep.jitter_axis, ep.attitude_jitter)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    q_nom = R.nominal_posture(robot_cfg)
+    f = idx.free_qpos
+    data.qpos[f:f + 3] = tilt @ np.array([0.0, 0.0, 2.0])
+    data.qpos[f + 3:f + 7] = quat
+    data.qpos[idx.joint_qpos] = q_nom
+    r_foot = robot_cfg.leg.foot_radius
+    for _ in range(3):  # one pass is exact on a plane; repeat in case a rock lies under a foot
+        mujoco.mj_kinematics(model, data)
+        feet_slope = data.site_xpos[idx.foot_sites] @ tilt  # world -> slope frame
+        ground = terrain_height(feet_slope, ep.rocks)
+        gap = (feet_slope[:, 2] - r_foot - ground).min()
+        data.qpos[f:f + 3] += tilt[:, 2] * (ep.initial_gap - gap)
+        if abs(ep.initial_gap - gap) < 1e-9:
+            break
+    d = math.radians(ep.horizontal_direction)
+    data.qvel[idx.free_dof:idx.free_dof + 3] = (ep.horizontal_velocity * math.cos(d),
+                                                ep.horizontal_velocity * math.sin(d),
+                                                -ep.vertical_velocity)
+    data.ctrl[idx.actuators] = motor_targets(q_nom, idx)
+    mujoco.mj_forward(model, data)
+    for c in range(data.ncon):
+        g1, g2 = data.contact.geom1[c], data.contact.geom2[c]
+        if {g1, g2} & set(idx.robot_geoms.tolist()) and data.contact.dist[c] < 0:
+            raise RuntimeError("initial state interpenetrates the terrain; raise initial_gap")
+
+
+def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
+                      reference_stiffness: float = 2000.0) -> float:
+    """N/m of foot-soil stiffness per unit of MuJoCo's direct solref stiffness, measured on this
+    robot: stand it on flat ground with a reference solref and divide the mean foot load by the
+    mean foot sinkage. MuJoCo scales direct solref by each contact's compile-time effective
+    mass, so the factor is a property of the compiled robot, not of a test block."""
+    model = copy.deepcopy(model)
+    data = mujoco.MjData(model)
+    idx = ModelIndex(model)
+    ep = Episode(total_mass=robot_cfg.total_mass, inertia_scale=1.0, com_offset=np.zeros(2),
+                 vertical_velocity=0.0, horizontal_velocity=0.0, horizontal_direction=0.0,
+                 slope=0.0, slope_azimuth=0.0, protrusion_count=0, friction_angle=45.0,
+                 stiffness_modulus=1.0, initial_gap=0.005, attitude_jitter=0.0, jitter_axis=0.0,
+                 rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (len(idx.rocks), 1)))
+    apply_episode(model, idx, ep, robot_cfg, _CalibEnv, calibration=1.0)
+    model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
+    place_robot(model, data, idx, ep, robot_cfg)
+    n = int(seconds / model.opt.timestep)
+    depth, force = [], []
+    f6 = np.zeros(6)
+    for i in range(n):
+        mujoco.mj_step(model, data)
+        if i < n // 2:
+            continue
+        for c in range(data.ncon):
+            if data.contact.geom1[c] in idx.feet or data.contact.geom2[c] in idx.feet:
+                mujoco.mj_contactForce(model, data, c, f6)
+                depth.append(-data.contact.dist[c])
+                force.append(f6[0])
+    if not depth or np.mean(depth) <= 0:
+        raise RuntimeError("contact calibration: the robot did not stand on its feet")
+    return float(np.mean(force) / (np.mean(depth) * reference_stiffness))
+
+
+class _CalibEnv:
+    """Soil damping used only while calibrating (stiffness is overwritten there)."""
+
+    class soil:
+        damping_ratio = 1.0

@@ -1,0 +1,183 @@
+"""The lunar quadruped as a composer Entity, built from conf/robot (Table 1 and the PD table).
+
+The model is built in code rather than kept as an XML file so that each number of the paper
+lives once, in conf/robot/paper.yaml; `python -m lunar_exp.sim.robot` writes the resolved MJCF
+for reading or for MuJoCo's viewer.
+
+Leg kinematics (same for every leg, in the leg's hip frame; rear hips are turned 180 deg about
+z so that front knees point forward and rear knees backward, a symmetric lander stance):
+  hip_roll  about +x (the leg's outward-forward axis),
+  hip_pitch about -y: at 0 the thigh is horizontal, negative lowers it,
+  knee_pitch about -y: at 0 the shank continues the thigh, negative folds it down.
+The knee motor sits at the hip and drives the shank through the parallel four-bar mechanism
+(PFBM): its actuator acts on the fixed tendon q_hip_pitch + q_knee (the shank's angle to the hip
+link), so the motor torque acts on both joints as a parallelogram does. A tension-only spring
+runs from the thigh to a lever behind the knee: folding the knee stretches it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from dm_control import composer, mjcf
+
+from lunar_exp.sim import names as N
+
+LEG_PART_MASSES = ("joint_mass", "joint_mass", "thigh_mass", "shank_mass", "foot_mass")
+
+
+def leg_mass(leg_cfg) -> float:
+    """Mass below each hip-roll joint: hip-pitch and knee motors, thigh, shank, foot pad.
+
+    The hip-roll motor (the third joint mass) is fixed to the body and counted in it."""
+    return float(sum(leg_cfg[k] for k in LEG_PART_MASSES))
+
+
+def body_mass(robot_cfg, total_mass: float) -> float:
+    return total_mass - 4 * leg_mass(robot_cfg.leg)
+
+
+def box_inertia(mass: float, size) -> np.ndarray:
+    lx, ly, lz = size
+    return mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+
+
+def nominal_posture(robot_cfg) -> np.ndarray:
+    """Nominal joint angles (rad) in names.JOINTS order."""
+    deg = robot_cfg.nominal_posture_deg
+    return np.deg2rad([deg[kind] for _ in N.LEGS for kind in N.JOINT_KINDS])
+
+
+def joint_ranges(robot_cfg) -> np.ndarray:
+    """(12, 2) joint limits in rad, names.JOINTS order."""
+    rng = robot_cfg.joint_range_deg
+    return np.deg2rad([list(rng[kind]) for _ in N.LEGS for kind in N.JOINT_KINDS])
+
+
+def build_mjcf(cfg) -> mjcf.RootElement:
+    """cfg: the robot config group."""
+    leg = cfg.leg
+    lx, ly, lz = cfg.body.size
+    m_body = body_mass(cfg, cfg.total_mass)
+    if m_body <= 0:
+        raise ValueError(f"robot.total_mass={cfg.total_mass} kg is below the legs' own mass")
+    root = mjcf.RootElement(model=cfg.name)
+    root.compiler.angle = "radian"
+    root.default.joint.damping = cfg.joint_damping
+    root.default.joint.armature = cfg.joint_armature
+    root.default.joint.limited = True
+    # Robot geoms collide with the terrain only (terrain conaffinity=1), never with each other.
+    root.default.geom.contype = 1
+    root.default.geom.conaffinity = 0
+    root.default.geom.rgba = (0.75, 0.72, 0.65, 1)
+
+    torso = root.worldbody.add("body", name=N.TORSO)
+    torso.add("inertial", pos=(0, 0, 0), mass=m_body, diaginertia=box_inertia(m_body, cfg.body.size))
+    torso.add("geom", name=N.TORSO_GEOM, type="box", size=(lx / 2, ly / 2, lz / 2), mass=0)
+    torso.add("site", name=N.IMU_SITE, pos=(0, 0, 0), size=(0.02,))
+    # Touch site a little larger than the body box: any body-terrain contact lies inside it.
+    torso.add("site", name=N.TORSO_TOUCH_SITE, type="box",
+              size=(lx / 2 + 0.01, ly / 2 + 0.01, lz / 2 + 0.01), rgba=(0, 0, 0, 0))
+
+    ranges = cfg.joint_range_deg
+    kp, kd, tmax = cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit
+    small = 1e-4  # inertia of point-like masses (motors), kg m^2
+    for name in N.LEGS:
+        sx, sy = N.LEG_SIGNS[name]
+        yaw = 0.0 if sx > 0 else math.pi
+        hip = torso.add("body", name=f"{name}_hip",
+                        pos=(sx * (lx / 2 - leg.hip_inset), sy * (ly / 2 - leg.hip_inset), -lz / 2),
+                        quat=(math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)))
+        hip.add("inertial", pos=(0, 0, 0), mass=2 * leg.joint_mass, diaginertia=(small,) * 3)
+        hip.add("joint", name=f"{name}_hip_roll", type="hinge", axis=(1, 0, 0),
+                range=np.deg2rad(ranges.hip_roll))
+        thigh = hip.add("body", name=f"{name}_thigh")
+        thigh.add("joint", name=f"{name}_hip_pitch", type="hinge", axis=(0, -1, 0),
+                  range=np.deg2rad(ranges.hip_pitch))
+        thigh.add("geom", name=f"{name}_thigh_geom", type="capsule", size=(leg.link_radius,),
+                  fromto=(0, 0, 0, leg.thigh_length, 0, 0), mass=leg.thigh_mass)
+        spring_a = thigh.add("site", name=f"{name}_spring_thigh", pos=(cfg.spring.thigh_anchor, 0, 0),
+                             size=(0.01,))
+        shank = thigh.add("body", name=f"{name}_shank", pos=(leg.thigh_length, 0, 0))
+        shank.add("joint", name=f"{name}_knee_pitch", type="hinge", axis=(0, -1, 0),
+                  range=np.deg2rad(ranges.knee_pitch))
+        shank.add("geom", name=f"{name}_shank_geom", type="capsule", size=(leg.link_radius,),
+                  fromto=(0, 0, 0, leg.shank_length, 0, 0), mass=leg.shank_mass)
+        # The spring's shank anchor sits on a lever behind the knee pivot.
+        spring_b = shank.add("site", name=f"{name}_spring_shank", pos=(-cfg.spring.shank_anchor, 0, 0),
+                             size=(0.01,))
+        foot = shank.add("body", name=N.foot_body(name), pos=(leg.shank_length, 0, 0))
+        foot.add("geom", name=N.foot_geom(name), type="sphere", size=(leg.foot_radius,),
+                 mass=leg.foot_mass, rgba=(0.4, 0.4, 0.45, 1))
+        foot.add("site", name=N.foot_site(name), type="sphere", size=(leg.foot_radius * 1.05,),
+                 rgba=(0, 0, 0, 0))
+        # Foot F/T frame: z along the shank towards the knee (compression reads +Fz).
+        foot.add("site", name=N.foot_ft_site(name), size=(0.01,),
+                 quat=(math.cos(-math.pi / 4), 0, math.sin(-math.pi / 4), 0))
+
+        spr = root.tendon.add("spatial", name=N.spring(name), stiffness=cfg.spring.stiffness,
+                              springlength=(0.0, cfg.spring.free_length), rgba=(0.9, 0.3, 0.2, 1),
+                              width=0.008)
+        spr.add("site", site=spring_a)
+        spr.add("site", site=spring_b)
+        drive = root.tendon.add("fixed", name=N.knee_drive(name))
+        drive.add("joint", joint=f"{name}_hip_pitch", coef=1.0)
+        drive.add("joint", joint=f"{name}_knee_pitch", coef=1.0)
+
+        for kind in N.JOINT_KINDS:
+            j = f"{name}_{kind}"
+            target = {"tendon": N.knee_drive(name)} if kind == "knee_pitch" else {"joint": j}
+            # MuJoCo's position actuator with kv and forcerange is clip(kp e - kd qdot, +-tmax)
+            # at every physics step (exact with the Euler integrator): the paper's PD.
+            root.actuator.add("position", name=N.actuator(j), kp=kp, kv=kd, ctrllimited=False,
+                              forcelimited=True, forcerange=(-tmax, tmax), **target)
+
+    sens = root.sensor
+    sens.add("framepos", name=N.S_POS, objtype="site", objname=N.IMU_SITE)
+    sens.add("framequat", name=N.S_QUAT, objtype="site", objname=N.IMU_SITE)
+    sens.add("framelinvel", name=N.S_LINVEL, objtype="site", objname=N.IMU_SITE)
+    sens.add("gyro", name=N.S_ANGVEL, site=N.IMU_SITE)
+    sens.add("framelinacc", name=N.S_LINACC, objtype="site", objname=N.IMU_SITE)
+    sens.add("frameangacc", name=N.S_ANGACC, objtype="site", objname=N.IMU_SITE)
+    sens.add("accelerometer", name=N.S_ACCEL, site=N.IMU_SITE)
+    sens.add("touch", name=N.S_TORSO_TOUCH, site=N.TORSO_TOUCH_SITE)
+    for j in N.JOINTS:
+        sens.add("jointpos", name=N.s_jointpos(j), joint=j)
+        sens.add("jointvel", name=N.s_jointvel(j), joint=j)
+        sens.add("actuatorfrc", name=N.s_torque(j), actuator=N.actuator(j))
+    for name in N.LEGS:
+        sens.add("touch", name=N.s_foot_touch(name), site=N.foot_site(name))
+        sens.add("force", name=N.s_foot_force(name), site=N.foot_ft_site(name))
+        sens.add("torque", name=N.s_foot_torque(name), site=N.foot_ft_site(name))
+        sens.add("framepos", name=N.s_foot_pos(name), objtype="site", objname=N.foot_site(name))
+    return root
+
+
+class LunarQuadruped(composer.Entity):
+    """The robot entity; the arena attaches it with a free joint."""
+
+    def _build(self, robot_cfg):
+        self._cfg = robot_cfg
+        self._mjcf_root = build_mjcf(robot_cfg)
+
+    @property
+    def mjcf_model(self):
+        return self._mjcf_root
+
+
+def main():  # pragma: no cover - convenience export
+    import argparse
+
+    from lunar_exp.config import compose
+
+    p = argparse.ArgumentParser(description="Write the robot's resolved MJCF")
+    p.add_argument("out", help="output XML path")
+    p.add_argument("overrides", nargs="*")
+    args = p.parse_args()
+    cfg = compose(args.overrides)
+    with open(args.out, "w") as f:
+        f.write(build_mjcf(cfg.robot).to_xml_string())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

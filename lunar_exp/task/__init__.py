@@ -1,0 +1,1 @@
+"""The landing MDP as pure functions of batched arrays (leading dimension = env)."""

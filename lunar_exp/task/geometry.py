@@ -1,0 +1,83 @@
+"""Terrain-aware geometry (paper sections 4.1-4.3), batched over envs. docs/formulation.md."""
+from __future__ import annotations
+
+import numpy as np
+
+from lunar_exp.sim.terrain import terrain_height
+
+
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z) -> (..., 3, 3) rotation matrices."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def support_points(foot_pos: np.ndarray, tilt: np.ndarray, rocks: np.ndarray) -> np.ndarray:
+    """Terrain points under each foot, (B, 4, 3) world: each foot projected along the slope
+    normal onto the surface (plane or protrusion cap)."""
+    feet_s = np.einsum("bfi,bij->bfj", foot_pos, tilt)          # world -> slope frame
+    h = terrain_height(feet_s, rocks)
+    pts_s = np.concatenate([feet_s[..., :2], h[..., None]], -1)
+    return np.einsum("bij,bfj->bfi", tilt, pts_s)               # slope -> world
+
+
+def support_direction(points: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+    """Equivalent support direction n_s (B, 3): the unit normal of the plane spanned by the
+    two diagonals of the four foot support points (legs fl, fr, rl, rr), oriented like the
+    slope normal. On a plane it is the slope normal; a protrusion under one foot tilts it."""
+    d1 = points[:, 3] - points[:, 0]   # fl -> rr
+    d2 = points[:, 2] - points[:, 1]   # fr -> rl
+    n = _unit(np.cross(d1, d2))
+    flip = np.einsum("bi,bi->b", n, tilt[:, :, 2]) < 0
+    n[flip] *= -1
+    return n
+
+
+def support_frame(n: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) columns e1, e2, n: e1 is the body's heading projected onto the support plane."""
+    x = body_rot[:, :, 0]
+    e1 = _unit(x - np.einsum("bi,bi->b", x, n)[:, None] * n)
+    e2 = np.cross(n, e1)
+    return np.stack([e1, e2, n], -1)
+
+
+def body_corners(pos: np.ndarray, body_rot: np.ndarray, size) -> np.ndarray:
+    """(B, 4, 3) world positions of the body box's bottom corners."""
+    lx, ly, lz = (s / 2 for s in size)
+    local = np.array([[sx * lx, sy * ly, -lz] for sx in (1, -1) for sy in (1, -1)])
+    return pos[:, None] + np.einsum("bij,cj->bci", body_rot, local)
+
+
+def clearance(corners: np.ndarray, points: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Minimum body-terrain clearance along n: min over bottom corners of the distance to the
+    support plane (through the support points' centroid, normal n)."""
+    c = points.mean(1)
+    return np.einsum("bci,bi->bc", corners - c[:, None], n).min(1)
+
+
+def decompose_velocity(v: np.ndarray, frame: np.ndarray):
+    """World velocity (B, 3) -> normal component v_n (B,) (positive away from the terrain) and
+    tangential components (B, 2) along e1, e2 of the support frame."""
+    local = np.einsum("bij,bi->bj", frame, v)
+    return local[:, 2], local[:, :2]
+
+
+def roll_pitch(frame: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
+    """Body roll and pitch (rad) relative to a frame (ZYX convention), (B, 2)."""
+    rel = np.einsum("bji,bjk->bik", frame, body_rot)   # frame^T R
+    roll = np.arctan2(rel[:, 2, 1], rel[:, 2, 2])
+    pitch = -np.arcsin(np.clip(rel[:, 2, 0], -1.0, 1.0))
+    return np.stack([roll, pitch], -1)
+
+
+def tilt_angle(n: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
+    """Angle (rad) between the body's z axis and the support direction."""
+    return np.arccos(np.clip(np.einsum("bi,bi->b", body_rot[:, :, 2], n), -1.0, 1.0))

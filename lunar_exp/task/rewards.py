@@ -1,0 +1,181 @@
+"""Reward terms of the paper's table as small pure functions, and the weighted sum.
+
+Each term returns a non-negative raw value per env (B,); conf/reward/*.yaml gives its weight
+(which carries the sign) and params. `RewardFunction` checks every configured term and param
+against this registry when the env is built, so a typo fails at start-up, not silently.
+Formulas and reasons: docs/formulation.md.
+"""
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class StepContext:
+    """Everything a reward term may read, batched (B,) unless noted."""
+    step_lin_acc: np.ndarray       # max |a| over this step's substeps
+    step_ang_acc: np.ndarray
+    peak_lin_growth: np.ndarray    # increase of the episode peak this step
+    peak_ang_growth: np.ndarray
+    peak_lin_acc: np.ndarray       # episode peak so far
+    peak_ang_acc: np.ndarray
+    lin_limit: float
+    lin_abort: float
+    ang_limit: float
+    ang_abort: float
+    v_n: np.ndarray
+    v_t: np.ndarray                # (B, 2)
+    roll_pitch: np.ndarray         # (B, 2) rad, relative to the support frame
+    ang_vel: np.ndarray            # (B, 3)
+    clearance: np.ndarray
+    joint_dev: np.ndarray          # (B, 12) q - q_nominal
+    joint_vel: np.ndarray          # (B, 12)
+    torque: np.ndarray             # (B, 12) mean over the step
+    action: np.ndarray             # (B, 12)
+    prev_action: np.ndarray        # (B, 12)
+    contact: np.ndarray            # (B, 4) bool
+    foot_force: np.ndarray         # (B, 4) mean normal force over the step
+    done: np.ndarray               # bool: the episode ends this step (any reason)
+    failed: np.ndarray             # bool: terminated by a failure
+    succeeded: np.ndarray          # bool
+
+
+def _gate(ctx: StepContext, gated: bool) -> np.ndarray:
+    """Contact gate: the fraction of feet in contact. Before touchdown the robot cannot change
+    its momentum, so stabilization terms are not charged for it."""
+    return ctx.contact.mean(-1) if gated else 1.0
+
+
+def _barrier(x, limit, abort):
+    return np.clip((x - limit) / (abort - limit), 0.0, 1.0) ** 2
+
+
+def alive(ctx):
+    return np.ones_like(ctx.v_n)
+
+
+def lin_acc_barrier(ctx):
+    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort)
+
+
+def ang_acc_barrier(ctx):
+    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort)
+
+
+def step_peak_lin_acc(ctx):
+    return ctx.step_lin_acc ** 2
+
+
+def step_peak_ang_acc(ctx):
+    return ctx.step_ang_acc ** 2
+
+
+def peak_growth_lin(ctx):
+    return ctx.peak_lin_growth
+
+
+def peak_growth_ang(ctx):
+    return ctx.peak_ang_growth
+
+
+def terminal_peak_lin(ctx):
+    return np.where(ctx.done, ctx.peak_lin_acc / ctx.lin_limit, 0.0)
+
+
+def terminal_peak_ang(ctx):
+    return np.where(ctx.done, ctx.peak_ang_acc / ctx.ang_limit, 0.0)
+
+
+def normal_velocity(ctx, gated: bool = True):
+    return _gate(ctx, gated) * ctx.v_n ** 2
+
+
+def tangential_velocity(ctx, gated: bool = True):
+    return _gate(ctx, gated) * (ctx.v_t ** 2).sum(-1)
+
+
+def attitude(ctx, gated: bool = True):
+    return _gate(ctx, gated) * (ctx.roll_pitch ** 2).sum(-1)
+
+
+def angular_velocity(ctx, gated: bool = True):
+    return _gate(ctx, gated) * (ctx.ang_vel ** 2).sum(-1)
+
+
+def height_barrier(ctx, floor: float = 0.15):
+    return np.clip((floor - ctx.clearance) / floor, 0.0, 1.0) ** 2
+
+
+def joint_deviation(ctx):
+    return (ctx.joint_dev ** 2).sum(-1)
+
+
+def joint_velocity(ctx):
+    return (ctx.joint_vel ** 2).sum(-1)
+
+
+def torque_effort(ctx):
+    return (ctx.torque ** 2).sum(-1)
+
+
+def action_smoothness(ctx):
+    return ((ctx.action - ctx.prev_action) ** 2).sum(-1)
+
+
+def contact_ratio(ctx):
+    return ctx.contact.mean(-1)
+
+
+def normal_force_variance(ctx):
+    return ctx.foot_force.var(-1)
+
+
+def failure(ctx):
+    return ctx.failed.astype(float)
+
+
+def success(ctx):
+    return ctx.succeeded.astype(float)
+
+
+TERMS = {f.__name__: f for f in (
+    alive, lin_acc_barrier, ang_acc_barrier, step_peak_lin_acc, step_peak_ang_acc,
+    peak_growth_lin, peak_growth_ang, terminal_peak_lin, terminal_peak_ang, normal_velocity,
+    tangential_velocity, attitude, angular_velocity, height_barrier, joint_deviation,
+    joint_velocity, torque_effort, action_smoothness, contact_ratio, normal_force_variance,
+    failure, success)}
+# Terms paid once, at an event; never scaled by dt.
+SPARSE = frozenset({"terminal_peak_lin", "terminal_peak_ang", "failure", "success"})
+# Terms that must be penalties (weight <= 0) or bonuses (weight >= 0).
+BONUSES = frozenset({"contact_ratio", "success"})
+
+
+class RewardFunction:
+    """Weighted sum of the configured terms; validated against TERMS at construction."""
+
+    def __init__(self, reward_cfg, control_timestep: float):
+        self.terms = {}
+        for name, entry in reward_cfg.terms.items():
+            if name not in TERMS:
+                raise ValueError(f"reward.terms.{name}: unknown reward term; known: {sorted(TERMS)}")
+            params = dict(entry.get("params") or {})
+            allowed = list(inspect.signature(TERMS[name]).parameters)[1:]
+            for p in params:
+                if p not in allowed:
+                    raise ValueError(f"reward.terms.{name}.params.{p}: unknown parameter; "
+                                     f"allowed: {allowed}")
+            weight = float(entry["weight"])
+            if name in BONUSES and weight < 0 or name not in BONUSES and weight > 0:
+                kind = "a bonus (>= 0)" if name in BONUSES else "a penalty (<= 0)"
+                raise ValueError(f"reward.terms.{name}.weight={weight}: must be {kind}")
+            scale = control_timestep if (reward_cfg.dt_scaled and name not in SPARSE) else 1.0
+            self.terms[name] = (TERMS[name], weight * scale, params)
+
+    def __call__(self, ctx: StepContext):
+        """-> (total (B,), {term: weighted value (B,)})"""
+        parts = {name: w * fn(ctx, **p) for name, (fn, w, p) in self.terms.items()}
+        total = sum(parts.values()) if parts else np.zeros_like(ctx.v_n)
+        return total, parts

@@ -1,0 +1,77 @@
+"""Named views of MuJoCo sensordata recorded at every physics substep of a control step.
+
+Both steppers hand the task an array (B, S, nsensordata): S substeps, sensordata[:, j] measured
+at the state before substep j (MuJoCo computes sensors inside mj_step before integrating)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from lunar_exp.sim import names as N
+
+
+class SensorLayout:
+    """Sensor name (without the robot prefix) -> slice of sensordata, from the compiled model."""
+
+    def __init__(self, model: mujoco.MjModel, prefix: str):
+        self.slices = {}
+        for i in range(model.nsensor):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, i) or ""
+            if name.startswith(prefix):
+                name = name[len(prefix):]
+            adr, dim = model.sensor_adr[i], model.sensor_dim[i]
+            self.slices[name] = slice(adr, adr + dim)
+
+    def get(self, data: np.ndarray, name: str) -> np.ndarray:
+        return data[..., self.slices[name]]
+
+    def stack(self, data: np.ndarray, names) -> np.ndarray:
+        """(..., len(names), dim) for sensors of equal dim; scalars come out (..., len(names))."""
+        out = np.stack([data[..., self.slices[n]] for n in names], -2)
+        return out[..., 0] if out.shape[-1] == 1 else out
+
+
+@dataclass
+class Signals:
+    """What one control step measured, batched (B = envs, S = physics substeps)."""
+    lin_acc: np.ndarray        # (B, S) |a - g| of the body, m/s^2
+    ang_acc: np.ndarray        # (B, S) |alpha| of the body, rad/s^2
+    foot_force: np.ndarray     # (B, S, 4) foot normal force, N
+    torque: np.ndarray         # (B, S, 12) applied joint torques, N m
+    torso_touch: np.ndarray    # (B, S) body-terrain normal force, N
+    pos: np.ndarray            # (B, 3) last substep, world
+    quat: np.ndarray           # (B, 4)
+    lin_vel: np.ndarray        # (B, 3) world
+    ang_vel: np.ndarray        # (B, 3) body frame
+    joint_pos: np.ndarray      # (B, 12)
+    joint_vel: np.ndarray      # (B, 12)
+    foot_pos: np.ndarray       # (B, 4, 3) world
+    foot_wrench: np.ndarray    # (B, 4, 6) force and moment in each foot's frame
+    finite: np.ndarray         # (B,) every sensor reading finite
+
+
+def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
+    """sd: (B, S, nsensordata)."""
+    finite = np.isfinite(sd).all(axis=(1, 2))
+    sd = np.where(np.isfinite(sd), sd, 0.0)
+    last = sd[:, -1]
+    g_up = np.array([0.0, 0.0, gravity])  # framelinacc reads +g at rest: remove it
+    return Signals(
+        lin_acc=np.linalg.norm(layout.get(sd, N.S_LINACC) - g_up, axis=-1),
+        ang_acc=np.linalg.norm(layout.get(sd, N.S_ANGACC), axis=-1),
+        foot_force=layout.stack(sd, [N.s_foot_touch(l) for l in N.LEGS]),
+        torque=layout.stack(sd, [N.s_torque(j) for j in N.JOINTS]),
+        torso_touch=layout.get(sd, N.S_TORSO_TOUCH)[..., 0],
+        pos=layout.get(last, N.S_POS),
+        quat=layout.get(last, N.S_QUAT),
+        lin_vel=layout.get(last, N.S_LINVEL),
+        ang_vel=layout.get(last, N.S_ANGVEL),
+        joint_pos=layout.stack(last, [N.s_jointpos(j) for j in N.JOINTS]),
+        joint_vel=layout.stack(last, [N.s_jointvel(j) for j in N.JOINTS]),
+        foot_pos=layout.stack(last, [N.s_foot_pos(l) for l in N.LEGS]),
+        foot_wrench=np.concatenate([layout.stack(last, [N.s_foot_force(l) for l in N.LEGS]),
+                                    layout.stack(last, [N.s_foot_torque(l) for l in N.LEGS])], -1),
+        finite=finite,
+    )
