@@ -109,13 +109,14 @@ class ModelIndex:
         self.feet = np.array([rid(g.mjOBJ_GEOM, N.foot_geom(leg)) for leg in N.LEGS])
         self.foot_sites = np.array([rid(g.mjOBJ_SITE, N.foot_site(leg)) for leg in N.LEGS])
         self.plane = mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.TERRAIN_PLANE)
+        self.terrain_body = mujoco.mj_name2id(model, g.mjOBJ_BODY, N.TERRAIN_BODY)
         rocks = []
         while (i := mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.protrusion(len(rocks)))) >= 0:
             rocks.append(i)
         self.rocks = np.array(rocks, dtype=int)
         self.terrain = np.array([self.plane, *rocks], dtype=int)
-        self.robot_geoms = np.array([i for i in range(model.ngeom)
-                                     if model.geom_bodyid[i] != 0], dtype=int)
+        self.robot_geoms = np.array([i for i in range(model.ngeom) if model.geom_bodyid[i]
+                                     not in (0, self.terrain_body)], dtype=int)
         # Knee motors act on the PFBM tendon (q_hip_pitch + q_knee); others on their joint.
         self.knee_slots = np.array([k for k, j in enumerate(N.JOINTS) if j.endswith("knee_pitch")])
 
@@ -157,10 +158,9 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
     tilt = ep.tilt
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, tilt.ravel())
-    model.geom_quat[idx.plane] = quat
-    model.geom_pos[idx.plane] = 0.0
+    model.body_quat[idx.terrain_body] = quat
     for gid, rock in zip(idx.rocks, ep.rocks):
-        model.geom_pos[gid] = tilt @ rock[:3]
+        model.geom_pos[gid] = rock[:3]
         model.geom_size[gid, 0] = rock[3]
         model.geom_rbound[gid] = rock[3]
         model.geom_aabb[gid, 3:] = rock[3]

@@ -80,6 +80,7 @@ def s_foot_pos(leg: str) -> str:
     return f"{leg}_foot_pos"
 
 
+TERRAIN_BODY = "terrain"
 TERRAIN_PLANE = "terrain_plane"
 
 

@@ -70,9 +70,13 @@ class LunarTerrain(composer.Arena):
         # contact force linear in depth (a spring), see docs/formulation.md.
         terrain = dict(contype=0, conaffinity=1, priority=1, solimp=(d, d, 0.001, 0.5, 2),
                        condim=3, group=2)
-        root.worldbody.add("geom", name=N.TERRAIN_PLANE, type="plane", size=(20, 20, 0.1),
-                           rgba=(0.55, 0.53, 0.5, 1), **terrain)
+        # The terrain lives in a jointless body welded to the world: MuJoCo recomputes its pose
+        # from body_quat every step (world-body geoms keep their compile-time pose), so the
+        # slope is set per episode by one model field, and rocks sit in the slope frame.
+        body = root.worldbody.add("body", name=N.TERRAIN_BODY)
+        body.add("geom", name=N.TERRAIN_PLANE, type="plane", size=(20, 20, 0.1),
+                 rgba=(0.55, 0.53, 0.5, 1), **terrain)
         for i in range(env_cfg.protrusions.max_count):
-            root.worldbody.add("geom", name=N.protrusion(i), type="sphere", size=(0.1,),
-                               pos=(0, 0, -BURIED_DEPTH), rgba=(0.45, 0.42, 0.4, 1), **terrain)
+            body.add("geom", name=N.protrusion(i), type="sphere", size=(0.1,),
+                     pos=(0, 0, -BURIED_DEPTH), rgba=(0.45, 0.42, 0.4, 1), **terrain)
         root.worldbody.add("light", pos=(0, 0, 6), dir=(0, 0, -1), directional=True)
