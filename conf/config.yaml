@@ -1,9 +1,36 @@
+# python -m lunar_exp.train [group=choice ...] [key=value ...]
 defaults:
   - robot: paper
   - env: paper
   - task: paper
   - reward: paper
   - randomization: paper
+  - algo: ppo
+  - scenario: random          # what the periodic evaluation runs on
   - _self_
 
 seed: 0
+device: auto                  # auto: CUDA when present (as the paper), else CPU
+threads: 2                    # torch and MuJoCo threads
+resume: null                  # path to a checkpoint to continue from
+eval:
+  every: 10                   # iterations between evaluations (0: only at the end)
+  episodes: 16
+checkpoint:
+  every: 25                   # iterations between periodic checkpoints
+wandb:
+  mode: offline               # offline | online | disabled
+  project: lunar_exp
+  entity: null
+  group: null                 # null: the sweep (multirun dir) or "single"
+  tags: []
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    config:
+      override_dirname:
+        exclude_keys: [seed]

@@ -1,6 +1,5 @@
 # Simulation timing (the paper's timing table), terrain and regolith.
-backend: composer            # composer (reference) | batched
-num_envs: 16                 # parallel envs (PPO table)
+backend: batched             # batched (C-threaded, training default) | composer (reference)
 physics_timestep: 0.002      # s (timing table)
 control_timestep: 0.02       # s, 50 Hz (timing table)
 episode_steps: 400           # control steps = 8.0 s (timing table)

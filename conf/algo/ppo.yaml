@@ -1,0 +1,20 @@
+# The paper's PPO table. Learning rate and total steps are not given there: our choices,
+# with reasons, are in docs/formulation.md ("Training choices").
+name: ppo
+hidden: [512, 512]          # actor and critic MLP layers
+activation: elu
+num_envs: 16                # parallel envs
+frames_per_batch: 2048      # rollout length (all envs together)
+minibatch_size: 2048        # batch size
+epochs: 5                   # epochs per update
+gamma: 0.99
+gae_lambda: 0.95
+clip_epsilon: 0.2
+target_kl: 0.12             # the epoch loop stops once approx KL exceeds it
+entropy_coef: 0.0
+value_coef: 0.5
+max_grad_norm: 0.5
+lr: 3.0e-4                  # not in the paper: Adam's usual PPO rate
+total_frames: 10_000_000    # not in the paper: ~25k episodes of 400 steps
+init_std: 0.3               # initial action std (the action is a residual in [-1, 1])
+normalize_advantage: true

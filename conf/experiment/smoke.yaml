@@ -1,0 +1,19 @@
+# @package _global_
+# The whole pipeline on a tiny budget (well under 2 minutes on 2 cores): try the platform, CI.
+algo:
+  hidden: [64, 64]
+  num_envs: 8
+  frames_per_batch: 512
+  minibatch_size: 256
+  epochs: 2
+  total_frames: 2048
+env:
+  episode_steps: 100
+task:
+  success:
+    window: 0.5
+eval:
+  every: 2
+  episodes: 4
+checkpoint:
+  every: 2

@@ -1,0 +1,4 @@
+# The training randomization envelope (conf/randomization), unchanged.
+name: random
+description: the randomization envelope
+randomization: {}

@@ -1,0 +1,9 @@
+# Paper 8.1, hardware test condition 1: 200 kg, 0.3 m/s vertical, 0 deg, no protrusions.
+name: tc1
+description: "200 kg, 0.3 m/s vertical, 0 deg slope, no protrusions"
+randomization:
+  total_mass:          {distribution: fixed, value: 200.0}
+  vertical_velocity:   {distribution: fixed, value: 0.3}
+  horizontal_velocity: {distribution: fixed, value: 0.0}
+  slope:               {distribution: fixed, value: 0.0}
+  protrusion_count:    {distribution: fixed, value: 0}

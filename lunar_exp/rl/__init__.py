@@ -1,0 +1,1 @@
+"""PPO from TorchRL parts: models, episode bookkeeping, checkpoints, the training loop."""

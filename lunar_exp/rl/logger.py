@@ -1,0 +1,53 @@
+"""Run logging: local JSONL always (reports and tests read it), wandb when enabled."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+
+def _clean(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+class RunLogger:
+    def __init__(self, cfg, run_dir: Path, choices: dict | None = None, group: str | None = None):
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.metrics_path = self.run_dir / "metrics.jsonl"
+        self._file = open(self.metrics_path, "a")
+        self._wandb = None
+        w = cfg.wandb
+        if w.mode != "disabled":
+            import wandb
+
+            choices = choices or {}
+            self._wandb = wandb.init(
+                project=w.project, entity=w.entity, mode=w.mode, dir=str(self.run_dir),
+                group=w.group or group or "single",
+                job_type=f"reward={choices.get('reward', 'unknown')}",
+                tags=[f"{k}={v}" for k, v in sorted(choices.items()) if not k.startswith("hydra")]
+                + list(w.tags),
+                config=OmegaConf.to_container(cfg, resolve=True), reinit="finish_previous")
+
+    def log(self, row: dict, step: int):
+        row = _clean({"frames": step, **row})
+        self._file.write(json.dumps(row) + "\n")
+        self._file.flush()
+        if self._wandb is not None:
+            self._wandb.log(row, step=step)
+
+    def summary(self, values: dict):
+        if self._wandb is not None:
+            for k, v in values.items():
+                self._wandb.summary[k] = v
+
+    def close(self):
+        if not self._file.closed:
+            self._file.close()
+        if self._wandb is not None:
+            self._wandb.finish()
+            self._wandb = None
+

@@ -1,0 +1,95 @@
+"""Actor and critic. Both start from the named observations and share one running normalizer,
+so the normalizer's statistics live in the modules' state dicts (checkpoints, export)."""
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict.nn import (AddStateIndependentNormalScale, TensorDictModule,
+                           TensorDictSequential)
+from torch import nn
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+from lunar_exp.task.landing import OBSERVATIONS
+
+OBS_KEYS = tuple(OBSERVATIONS)
+_ACT = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU}
+
+
+def obs_size(spec=None) -> int:
+    """Policy input size, from an env's observation spec when given."""
+    if spec is None:
+        return sum(OBSERVATIONS.values())
+    return sum(spec[k].shape[-1] for k in OBS_KEYS)
+
+
+class ObsNormalizer(nn.Module):
+    """Running mean/variance (parallel Welford) of the concatenated observation.
+
+    Updated explicitly by the trainer from each collected batch, frozen otherwise, so a PPO
+    update sees one fixed normalization and evaluation never changes it."""
+
+    def __init__(self, size: int, clip: float = 10.0, eps: float = 1e-6):
+        super().__init__()
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
+        self.register_buffer("m2", torch.zeros(size, dtype=torch.float64))
+        self.clip, self.eps = clip, eps
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor):
+        x = x.reshape(-1, x.shape[-1]).double()
+        n, mean, var = x.shape[0], x.mean(0), x.var(0, unbiased=False)
+        tot = self.count + n
+        delta = mean - self.mean
+        self.mean += delta * n / tot
+        self.m2 += var * n + delta**2 * self.count * n / tot
+        self.count.copy_(tot)
+
+    @property
+    def std(self) -> torch.Tensor:
+        var = self.m2 / self.count.clamp(min=1.0)
+        return torch.sqrt(var + self.eps)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.count == 0:
+            return x
+        y = (x - self.mean.to(x.dtype)) / self.std.to(x.dtype)
+        return y.clamp(-self.clip, self.clip)
+
+
+class ObsEncoder(nn.Module):
+    """Named observations -> one normalized vector, in OBS_KEYS order."""
+
+    def __init__(self, normalizer: ObsNormalizer):
+        super().__init__()
+        self.normalizer = normalizer
+
+    def forward(self, *obs: torch.Tensor) -> torch.Tensor:
+        return self.normalizer(torch.cat(obs, -1))
+
+
+def build_actor_critic(algo_cfg, n_obs: int, n_act: int = 12):
+    """-> (actor, critic, normalizer). The actor is a bounded TanhNormal policy whose mode at
+    initialization is ~0: the untrained policy is the nominal posture."""
+    norm = ObsNormalizer(n_obs)
+    act = _ACT[algo_cfg.activation]
+    encode = TensorDictModule(ObsEncoder(norm), in_keys=list(OBS_KEYS), out_keys=["obs_vec"])
+    mean_net = MLP(in_features=n_obs, out_features=n_act, num_cells=list(algo_cfg.hidden),
+                   activation_class=act)
+    with torch.no_grad():  # near-zero residual at start
+        mean_net[-1].weight.mul_(0.01)
+        mean_net[-1].bias.zero_()
+    # TanhNormal's scale is pre-tanh; for a mean near 0 it is the action std.
+    init = math.log(algo_cfg.init_std)  # the scale module maps exp(param)
+    loc_scale = TensorDictModule(
+        nn.Sequential(mean_net, AddStateIndependentNormalScale(n_act, init_value=init)),
+        in_keys=["obs_vec"], out_keys=["loc", "scale"])
+    actor = ProbabilisticActor(
+        TensorDictSequential(encode, loc_scale), in_keys=["loc", "scale"], out_keys=["action"],
+        distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True)
+    value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
+                    activation_class=act)
+    critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
+    return actor, critic, norm

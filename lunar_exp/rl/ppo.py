@@ -1,0 +1,210 @@
+"""PPO from TorchRL parts (Collector, GAE, ClipPPOLoss) with the paper's PPO table."""
+from __future__ import annotations
+
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+from tqdm import tqdm
+
+from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.rl.episodes import EpisodeTracker, first_episodes, summarize
+from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+class NominalPolicy(TensorDictModule):
+    """Zero residual: the nominal PD posture alone (the baseline)."""
+
+    def __init__(self):
+        super().__init__(lambda x: torch.zeros(*x.shape[:-1], 12, dtype=x.dtype),
+                         in_keys=["joint_pos"], out_keys=["action"])
+
+
+@torch.no_grad()
+def evaluate_policy(env, policy, episodes_needed: int, max_steps: int, term_names) -> list[dict]:
+    """Deterministic rollouts of a (batched) env until each env finished one episode."""
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(max_steps, policy, break_when_any_done=False, auto_reset=True)
+    n = env.batch_size[0] if env.batch_size else 1
+    eps = first_episodes(td, n, term_names)
+    return eps[:episodes_needed]
+
+
+class _Stop:
+    """SIGINT/SIGTERM -> finish the current iteration, checkpoint, close loggers."""
+
+    def __init__(self):
+        self.requested = None
+        self._old = {}
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.requested = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
+    """Train PPO; returns the final summary. Checkpoints land in run_dir/checkpoints."""
+    algo = cfg.algo
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    device = resolve_device(cfg.device)
+    run_dir = Path(run_dir)
+    ckpt_dir = run_dir / "checkpoints"
+
+    start = ckpt_io.load(cfg.resume, cfg) if cfg.resume else None
+    env = make_env(cfg, algo.num_envs, seed=cfg.seed)
+    eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.seed + 1_000_003,
+                        randomization=scenario_randomization(cfg))
+    term_names = list(env.observation_spec["terms"].keys())
+    actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec))
+    actor, critic = actor.to(device), critic.to(device)
+    loss_fn = ClipPPOLoss(actor, critic, clip_epsilon=algo.clip_epsilon,
+                          entropy_bonus=algo.entropy_coef > 0, entropy_coeff=algo.entropy_coef,
+                          critic_coeff=algo.value_coef, loss_critic_type="l2",
+                          normalize_advantage=algo.normalize_advantage)
+    gae = GAE(gamma=algo.gamma, lmbda=algo.gae_lambda, value_network=critic, average_gae=False)
+    optim = torch.optim.Adam(loss_fn.parameters(), lr=algo.lr)
+    frames, iteration, best = 0, 0, -math.inf
+    if start is not None:
+        actor.load_state_dict(start["actor"])
+        critic.load_state_dict(start["critic"])
+        if start["optimizer"] is not None:
+            optim.load_state_dict(start["optimizer"])
+        frames, iteration = start["frames"], start["iteration"]
+        best = start["extra"].get("best_eval_return", -math.inf)
+
+    remaining = int(algo.total_frames) - frames
+    summary = {"frames": frames, "iteration": iteration}
+    if remaining <= 0:
+        env.close(), eval_env.close()
+        return summary
+    fpb = int(algo.frames_per_batch)
+    collector = Collector(env, actor, frames_per_batch=fpb,
+                          total_frames=math.ceil(remaining / fpb) * fpb, device=device)
+    tracker = EpisodeTracker(algo.num_envs, term_names)
+    recent: list[dict] = []
+    bar = tqdm(total=int(algo.total_frames), initial=frames, unit="frame", disable=not progress,
+               dynamic_ncols=True, smoothing=0.1)
+    t_start = t_prev = time.time()
+    frames_at_start = frames
+
+    def save(name, eval_return=None):
+        ckpt_io.save(ckpt_dir / name, cfg=cfg, actor=actor, critic=critic, optimizer=optim,
+                     frames=frames, iteration=iteration,
+                     extra={"best_eval_return": best, "eval_return": eval_return})
+
+    stop_reason = "total_frames"
+    with _Stop() as stop:
+        for data in collector:
+            data = data.to(device)
+            frames += data.numel()
+            iteration += 1
+            finished = tracker.update(data)
+            recent = (recent + finished)[-100:]
+            stats = _ppo_update(data, loss_fn, gae, optim, algo)
+            # Normalizer statistics advance after the update: the update saw the same
+            # normalization the batch was collected with.
+            norm.update(torch.cat([data[k] for k in OBS_KEYS], -1))
+            collector.update_policy_weights_()
+            now = time.time()
+            row = {"iteration": iteration, **stats,
+                   "fps": data.numel() / max(now - t_prev, 1e-9),       # collection + update
+                   "fps_total": (frames - frames_at_start) / (now - t_start)}
+            t_prev = now
+            row.update({f"train/{k}": v for k, v in summarize(finished).items()})
+            row["train/recent_return"] = float(np.mean([e["return"] for e in recent])) if recent else None
+            row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
+            last = frames >= int(algo.total_frames) or stop.requested is not None
+            if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
+                ev = summarize(evaluate_policy(eval_env, actor, cfg.eval.episodes,
+                                               int(cfg.env.episode_steps), term_names))
+                row.update({f"eval/{k}": v for k, v in ev.items()})
+                if ev["return"] > best:
+                    best = ev["return"]
+                    save("best.pt", ev["return"])
+            logger.log(row, step=frames)
+            bar.update(data.numel())
+            bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
+            if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:
+                save(f"iter_{iteration:06d}.pt")
+            if stop.requested is not None:
+                stop_reason = stop.requested
+                break
+            summary = row
+    bar.close()
+    save("last.pt")
+    if stop_reason == "total_frames":
+        save("final.pt")
+    collector.shutdown()   # closes env
+    eval_env.close()
+    summary = {**summary, "frames": frames, "iteration": iteration, "stopped_by": stop_reason,
+               "wall_time_s": time.time() - t_start,
+               "fps_total": (frames - frames_at_start) / max(time.time() - t_start, 1e-9)}
+    return summary
+
+
+def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo) -> dict:
+    params = list(loss_fn.parameters())
+    flat = data.reshape(-1)
+    n = flat.numel()
+    mb = min(int(algo.minibatch_size), n)
+    logs, epochs_done, stopped_early = [], 0, False
+    for _ in range(int(algo.epochs)):
+        with torch.no_grad():
+            gae(data)
+        flat = data.reshape(-1)
+        perm = torch.randperm(n)
+        kls = []
+        for i in range(0, n - mb + 1, mb):
+            batch = flat[perm[i:i + mb]]
+            out = loss_fn(batch)
+            loss = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
+            optim.zero_grad()
+            loss.backward()
+            gn = torch.nn.utils.clip_grad_norm_(params, algo.max_grad_norm)
+            optim.step()
+            kl = out.get("kl_approx", torch.tensor(float("nan"))).item()
+            kls.append(kl)
+            logs.append({"loss/objective": out["loss_objective"].item(),
+                         "loss/critic": out["loss_critic"].item(),
+                         "loss/approx_kl": kl,
+                         "loss/clip_fraction": out.get("clip_fraction", torch.tensor(float("nan"))).item(),
+                         "loss/entropy": out.get("entropy", torch.tensor(float("nan"))).item(),
+                         "loss/grad_norm": float(gn)})
+        epochs_done += 1
+        if np.nanmean(kls) > algo.target_kl:
+            stopped_early = True
+            break
+    with torch.no_grad():
+        v, ret = data["state_value"].reshape(-1), data["value_target"].reshape(-1)
+        ev = 1.0 - torch.var(ret - v) / torch.var(ret).clamp(min=1e-8)
+    stats = {k: float(np.nanmean([l[k] for l in logs])) for k in logs[0]}
+    stats.update({"loss/explained_variance": float(ev), "loss/epochs": epochs_done,
+                  "loss/kl_early_stop": stopped_early,
+                  "action_std": float(data["scale"].mean()) if "scale" in data.keys() else None})
+    return stats

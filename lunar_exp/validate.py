@@ -1,0 +1,178 @@
+"""Config validation before any simulation: each problem is one line naming the key."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from omegaconf import DictConfig, ListConfig
+
+from lunar_exp.sim import episode as E
+from lunar_exp.task.rewards import RewardFunction
+
+
+class ConfigError(ValueError):
+    """A malformed config; str() is a one-line message naming the offending key."""
+
+
+def _num(cfg, key: str, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+    node = cfg
+    for part in key.split("."):
+        if not isinstance(node, DictConfig) or part not in node:
+            raise ConfigError(f"{key}: missing")
+        node = node[part]
+    if isinstance(node, bool) or not isinstance(node, (int, float)) or \
+            (integer and not isinstance(node, int)) or not math.isfinite(node):
+        raise ConfigError(f"{key}={node!r}: must be {'an integer' if integer else 'a number'}")
+    bad = (lo is not None and (node <= lo if lo_open else node < lo)) or \
+          (hi is not None and (node >= hi if hi_open else node > hi))
+    if bad:
+        lb = "" if lo is None else ("(" if lo_open else "[") + f"{lo}"
+        ub = "" if hi is None else f"{hi}" + (")" if hi_open else "]")
+        raise ConfigError(f"{key}={node}: allowed range {lb or '(-inf'}, {ub or 'inf)'}")
+    return node
+
+
+def _pair(cfg_node, key: str):
+    if not isinstance(cfg_node, (ListConfig, list, tuple)) or len(cfg_node) != 2:
+        raise ConfigError(f"{key}={cfg_node}: must be a [low, high] pair")
+    lo, hi = cfg_node
+    for v in (lo, hi):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"{key}={list(cfg_node)}: both ends must be numbers")
+    if lo > hi:
+        raise ConfigError(f"{key}={list(cfg_node)}: inverted range (low > high)")
+    return lo, hi
+
+
+def validate_randomization(rand, where: str = "randomization"):
+    for name in rand:
+        if name not in E.TARGETS:
+            raise ConfigError(f"{where}.{name}: unknown target; known: {list(E.TARGETS)}")
+    for name in E.TARGETS:
+        if name not in rand:
+            raise ConfigError(f"{where}.{name}: missing (every target needs an entry)")
+        spec = rand[name]
+        kind = spec.get("distribution") if isinstance(spec, DictConfig) else None
+        if kind not in E.DISTRIBUTIONS:
+            raise ConfigError(f"{where}.{name}.distribution={kind!r}: allowed {list(E.DISTRIBUTIONS)}")
+        if kind == "fixed":
+            _num(spec, "value")
+            lo = hi = spec.value
+        else:
+            if "range" not in spec:
+                raise ConfigError(f"{where}.{name}.range: missing for distribution {kind}")
+            lo, hi = _pair(spec.range, f"{where}.{name}.range")
+        limits = {"total_mass": (0, None), "inertia_scale": (0, None),
+                  "vertical_velocity": (0, None), "horizontal_velocity": (0, None),
+                  "slope": (-90, 90), "protrusion_count": (0, None),
+                  "friction_angle": (0, 90), "stiffness_modulus": (0, None),
+                  "initial_gap": (0, None), "attitude_jitter": (0, 90)}
+        if name in limits:
+            a, b = limits[name]
+            open_lo = name in ("total_mass", "inertia_scale", "stiffness_modulus", "initial_gap",
+                               "slope", "friction_angle")
+            if (a is not None and (lo <= a if open_lo else lo < a)) or (b is not None and hi >= b):
+                raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
+                                  f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
+
+
+def validate(cfg) -> None:
+    """Raise ConfigError on the first problem found."""
+    env, rob, task = cfg.env, cfg.robot, cfg.task
+    _num(cfg, "env.slope", lo=-90, hi=90, lo_open=True, hi_open=True)
+    _num(cfg, "env.slope_azimuth", lo=-360, hi=360)
+    dt = _num(cfg, "env.physics_timestep", lo=0, lo_open=True, hi=0.1)
+    ct = _num(cfg, "env.control_timestep", lo=0, lo_open=True)
+    ratio = ct / dt
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ConfigError(f"env.control_timestep={ct}: must be a whole multiple of "
+                          f"env.physics_timestep={dt}")
+    _num(cfg, "env.episode_steps", lo=1, integer=True)
+    _num(cfg, "env.gravity", lo=0, lo_open=True)
+    _num(cfg, "env.protrusions.max_count", lo=0, integer=True)
+    _pair(env.protrusions.radius, "env.protrusions.radius")
+    _pair(env.protrusions.height_fraction, "env.protrusions.height_fraction")
+    _num(cfg, "env.soil.internal_friction_angle", lo=0, hi=90, lo_open=True, hi_open=True)
+    _num(cfg, "env.soil.stiffness_modulus", lo=0, lo_open=True)
+    _num(cfg, "env.soil.damping_ratio", lo=0)
+    _num(cfg, "env.soil.impedance", lo=0, hi=1, lo_open=True, hi_open=True)
+    if env.backend not in ("batched", "composer"):
+        raise ConfigError(f"env.backend={env.backend!r}: allowed ['batched', 'composer']")
+    if env.solver.integrator != "Euler":
+        raise ConfigError(f"env.solver.integrator={env.solver.integrator!r}: the PD is exact only "
+                          "with 'Euler' (docs/formulation.md)")
+
+    _num(cfg, "robot.total_mass", lo=0, lo_open=True)
+    for k in ("thigh_length", "shank_length", "link_radius", "joint_mass", "thigh_mass",
+              "shank_mass", "foot_mass", "foot_radius"):
+        _num(cfg, f"robot.leg.{k}", lo=0, lo_open=True)
+    for i, s in enumerate(rob.body.size):
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or s <= 0:
+            raise ConfigError(f"robot.body.size[{i}]={s}: must be a positive number")
+    for k in ("kp", "kd", "torque_limit"):
+        _num(cfg, f"robot.pd.{k}", lo=0, lo_open=k != "kd")
+    _num(cfg, "robot.spring.stiffness", lo=0)
+    _num(cfg, "robot.spring.free_length", lo=0)
+    from lunar_exp.sim.names import JOINT_KINDS
+    for kind in JOINT_KINDS:
+        lo, hi = _pair(rob.joint_range_deg[kind], f"robot.joint_range_deg.{kind}")
+        q = _num(cfg, f"robot.nominal_posture_deg.{kind}")
+        if not lo <= q <= hi:
+            raise ConfigError(f"robot.nominal_posture_deg.{kind}={q}: outside the joint range "
+                              f"[{lo}, {hi}]")
+    from lunar_exp.sim.robot import leg_mass
+    if rob.total_mass <= 4 * leg_mass(rob.leg):
+        raise ConfigError(f"robot.total_mass={rob.total_mass}: not above the legs' own mass "
+                          f"{4 * leg_mass(rob.leg):.1f} kg")
+
+    for q in ("lin_acc", "ang_acc"):
+        lim = _num(cfg, f"task.limits.{q}.limit", lo=0, lo_open=True)
+        ab = _num(cfg, f"task.limits.{q}.abort", lo=0, lo_open=True)
+        if lim >= ab:
+            raise ConfigError(f"task.limits.{q}.limit={lim}: must be below task.limits.{q}.abort={ab}")
+    _num(cfg, "task.limits.tilt_deg", lo=0, hi=180, lo_open=True)
+    for k in ("roll_pitch_deg", "normal_velocity", "tangential_velocity", "angular_velocity",
+              "min_clearance"):
+        _num(cfg, f"task.success.{k}", lo=0)
+    _num(cfg, "task.success.contact_ratio", lo=0, hi=1)
+    _num(cfg, "task.success.window", lo=0, lo_open=True)
+    if task.success.window > env.episode_steps * ct:
+        raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
+                          f"({env.episode_steps * ct:.2f} s)")
+    _num(cfg, "task.action.scale_deg", lo=0)
+    if task.observation.frame not in ("terrain", "world"):
+        raise ConfigError(f"task.observation.frame={task.observation.frame!r}: allowed "
+                          "['terrain', 'world']")
+    try:
+        RewardFunction(cfg.reward, ct)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    validate_randomization(cfg.randomization)
+
+    if "algo" in cfg:
+        a = cfg.algo
+        for k in ("frames_per_batch", "minibatch_size", "epochs", "num_envs", "total_frames"):
+            _num(cfg, f"algo.{k}", lo=1, integer=True)
+        if a.minibatch_size > a.frames_per_batch:
+            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than "
+                              f"algo.frames_per_batch={a.frames_per_batch}")
+        if a.frames_per_batch % a.num_envs:
+            raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: not a multiple of "
+                              f"algo.num_envs={a.num_envs}")
+        for k in ("gamma", "gae_lambda"):
+            _num(cfg, f"algo.{k}", lo=0, hi=1)
+        for k in ("lr", "clip_epsilon", "init_std", "max_grad_norm", "target_kl"):
+            _num(cfg, f"algo.{k}", lo=0, lo_open=True)
+        for k in ("entropy_coef", "value_coef"):
+            _num(cfg, f"algo.{k}", lo=0)
+    if "scenario" in cfg:
+        from lunar_exp.envs.factory import scenario_randomization
+        try:
+            validate_randomization(scenario_randomization(cfg), "scenario.randomization")
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+    if cfg.get("resume"):
+        if not Path(cfg.resume).is_file():
+            raise ConfigError(f"resume={cfg.resume}: no such checkpoint file")
+    if "wandb" in cfg and cfg.wandb.mode not in ("offline", "online", "disabled"):
+        raise ConfigError(f"wandb.mode={cfg.wandb.mode!r}: allowed ['offline', 'online', 'disabled']")
