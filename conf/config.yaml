@@ -13,6 +13,7 @@ seed: 0
 device: auto                  # auto: CUDA when present (as the paper), else CPU
 threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
+train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
 eval:
   every: 10                   # iterations between evaluations (0: only at the end)
   episodes: 16

@@ -161,7 +161,7 @@ def validate(cfg) -> None:
                               f"algo.num_envs={a.num_envs}")
         for k in ("gamma", "gae_lambda"):
             _num(cfg, f"algo.{k}", lo=0, hi=1)
-        for k in ("lr", "clip_epsilon", "init_std", "max_grad_norm", "target_kl"):
+        for k in ("lr", "clip_epsilon", "init_std", "max_grad_norm", "target_kl", "reward_scale"):
             _num(cfg, f"algo.{k}", lo=0, lo_open=True)
         for k in ("entropy_coef", "value_coef"):
             _num(cfg, f"algo.{k}", lo=0)

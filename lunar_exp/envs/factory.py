@@ -14,7 +14,10 @@ def scenario_randomization(cfg):
         if k not in cfg.randomization:
             raise ValueError(f"scenario.randomization.{k}: unknown randomization target; "
                              f"known: {sorted(cfg.randomization)}")
-    return OmegaConf.merge(cfg.randomization, over)
+    # Each scenario entry replaces the training entry whole (a fixed value replaces a range).
+    merged = OmegaConf.to_container(cfg.randomization, resolve=True)
+    merged.update(OmegaConf.to_container(OmegaConf.create(dict(over)), resolve=True))
+    return OmegaConf.create(merged)
 
 
 def make_env(cfg, num_envs: int, seed: int, randomization=None, backend=None):

@@ -77,9 +77,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     ckpt_dir = run_dir / "checkpoints"
 
     start = ckpt_io.load(cfg.resume, cfg) if cfg.resume else None
-    env = make_env(cfg, algo.num_envs, seed=cfg.seed)
-    eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.seed + 1_000_003,
-                        randomization=scenario_randomization(cfg))
+    eval_rand = scenario_randomization(cfg)
+    env = make_env(cfg, algo.num_envs, seed=cfg.seed,
+                   randomization=eval_rand if cfg.train_on_scenario else None)
+    eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.seed + 1_000_003, randomization=eval_rand)
     term_names = list(env.observation_spec["terms"].keys())
     actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec))
     actor, critic = actor.to(device), critic.to(device)
@@ -126,7 +127,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             iteration += 1
             finished = tracker.update(data)
             recent = (recent + finished)[-100:]
-            stats = _ppo_update(data, loss_fn, gae, optim, algo)
+            # PPO sees rewards times algo.reward_scale (value targets of order 1); every logged
+            # return is in the reward's own units.
+            data.set(("next", "reward"), data.get(("next", "reward")) * algo.reward_scale)
+            stats = _ppo_update(data, loss_fn, gae, optim, algo, actor, critic)
             # Normalizer statistics advance after the update: the update saw the same
             # normalization the batch was collected with.
             norm.update(torch.cat([data[k] for k in OBS_KEYS], -1))
@@ -168,8 +172,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     return summary
 
 
-def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo) -> dict:
-    params = list(loss_fn.parameters())
+def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo, actor, critic) -> dict:
+    # The gradient-norm limit applies to each network on its own: a joint clip would let the
+    # critic's large early gradients shrink the actor's step to nothing.
+    groups = [list(actor.parameters()), list(critic.parameters())]
     flat = data.reshape(-1)
     n = flat.numel()
     mb = min(int(algo.minibatch_size), n)
@@ -186,7 +192,7 @@ def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo) -> dict:
             loss = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
             optim.zero_grad()
             loss.backward()
-            gn = torch.nn.utils.clip_grad_norm_(params, algo.max_grad_norm)
+            gn = max(float(torch.nn.utils.clip_grad_norm_(g, algo.max_grad_norm)) for g in groups)
             optim.step()
             kl = out.get("kl_approx", torch.tensor(float("nan"))).item()
             kls.append(kl)

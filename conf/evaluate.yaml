@@ -1,0 +1,12 @@
+# python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  [scenario=tc3] [episodes=N]
+defaults:
+  - config
+  - _self_
+
+policy: checkpoint            # checkpoint | nominal (zero residual: the nominal PD posture)
+checkpoint: null
+episodes: 32
+export: false                 # also write the actor as TorchScript (actor.pt)
+hydra:
+  run:
+    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}_${scenario.name}_${policy}

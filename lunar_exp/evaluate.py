@@ -1,0 +1,134 @@
+"""python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  scenario=tc1|tc2|tc3|random
+
+Scores a policy on a scenario with a deterministic policy; writes eval.json (summary and every
+episode) and eval.md (the paper's 7.2 metrics) into the run dir."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from lunar_exp.validate import ConfigError, validate
+
+MAX_BATCH = 64
+TABLE = [  # (metric, label, format)
+    ("episodes", "episodes", "{:.0f}"), ("success_rate", "success rate", "{:.2f}"),
+    ("return", "evaluation return", "{:.1f}"), ("length", "episode length (steps)", "{:.0f}"),
+    ("peak_lin_acc", "episode-peak linear acc (m/s^2)", "{:.3f}"),
+    ("peak_ang_acc", "episode-peak angular acc (rad/s^2)", "{:.3f}"),
+    ("mean_step_lin_acc", "mean step-peak linear acc (m/s^2)", "{:.3f}"),
+    ("mean_step_ang_acc", "mean step-peak angular acc (rad/s^2)", "{:.3f}"),
+    ("min_base_height", "minimum base height (m)", "{:.3f}"),
+    ("min_clearance", "minimum clearance (m)", "{:.3f}"),
+    ("compression", "maximum compression (m)", "{:.3f}"),
+    ("max_ang_vel", "max angular velocity norm (rad/s)", "{:.3f}"),
+    ("max_abs_roll", "max abs roll (deg)", "{:.2f}"), ("max_abs_pitch", "max abs pitch (deg)", "{:.2f}"),
+]
+
+
+def load_policy(cfg):
+    """-> (policy module, description)."""
+    from lunar_exp.rl import checkpoint as ckpt_io
+    from lunar_exp.rl.models import build_actor_critic, obs_size
+    from lunar_exp.rl.ppo import NominalPolicy
+
+    if cfg.policy == "nominal":
+        return NominalPolicy(), "nominal (zero residual)"
+    ck = ckpt_io.load(cfg.checkpoint, cfg)
+    from omegaconf import OmegaConf
+
+    actor, _, _ = build_actor_critic(OmegaConf.create(ck["config"]["algo"]), obs_size())
+    actor.load_state_dict(ck["actor"])
+    return actor, f"checkpoint {cfg.checkpoint} (frames {ck['frames']})"
+
+
+def evaluate(cfg, out_dir: Path) -> dict:
+    import torch
+
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.episodes import summarize
+    from lunar_exp.rl.ppo import evaluate_policy
+
+    torch.set_num_threads(cfg.threads)
+    policy, desc = load_policy(cfg)
+    rand = scenario_randomization(cfg)
+    episodes, rounds = [], math.ceil(cfg.episodes / MAX_BATCH)
+    for r in range(rounds):
+        n = min(MAX_BATCH, cfg.episodes - r * MAX_BATCH)
+        env = make_env(cfg, n, seed=cfg.seed + 7919 * r, randomization=rand)
+        terms = list(env.observation_spec["terms"].keys())
+        episodes += evaluate_policy(env, policy, n, int(cfg.env.episode_steps), terms)
+        env.close()
+    summary = summarize(episodes)
+    result = {"policy": desc, "scenario": cfg.scenario.name,
+              "scenario_description": cfg.scenario.description, "seed": cfg.seed,
+              "summary": summary, "episodes": episodes}
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _write_new(out_dir / "eval.json", json.dumps(result, indent=2))
+    _write_new(out_dir / "eval.md", markdown(result))
+    if cfg.export and cfg.policy == "checkpoint":
+        from lunar_exp.rl.export import export_actor
+
+        export_actor(policy, out_dir / "actor.pt")
+    print(markdown(result))
+    return result
+
+
+def _write_new(path: Path, text: str):
+    """Never overwrite an earlier result: a second write goes to name.1.ext, name.2.ext, ..."""
+    p, i = path, 0
+    while p.exists():
+        i += 1
+        p = path.with_name(f"{path.stem}.{i}{path.suffix}")
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(p)
+
+
+def markdown(result: dict, columns: dict | None = None) -> str:
+    """A metrics table; `columns` maps column title -> summary (default: this result)."""
+    columns = columns or {result["policy"]: result["summary"]}
+    head = "| metric | " + " | ".join(columns) + " |"
+    rows = [head, "|---|" + "---|" * len(columns)]
+    for key, label, fmt in TABLE:
+        rows.append(f"| {label} | " + " | ".join(
+            fmt.format(s[key]) if s.get(key) is not None else "-" for s in columns.values()) + " |")
+    causes = sorted({k for s in columns.values() for k in s if k.startswith("cause/")})
+    for c in causes:
+        rows.append(f"| ends by {c[6:]} | " + " | ".join(f"{s.get(c, 0):.2f}" for s in columns.values()) + " |")
+    title = f"Scenario `{result['scenario']}`: {result['scenario_description']}"
+    return f"{title}\n\n" + "\n".join(rows) + "\n"
+
+
+@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        validate(cfg)
+        if cfg.policy not in ("checkpoint", "nominal"):
+            raise ConfigError(f"policy={cfg.policy!r}: allowed ['checkpoint', 'nominal']")
+        if cfg.policy == "checkpoint":
+            if not cfg.checkpoint:
+                raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal)")
+            if not Path(cfg.checkpoint).is_file():
+                raise ConfigError(f"checkpoint={cfg.checkpoint}: no such file")
+            from lunar_exp.rl.checkpoint import CheckpointError, load
+            try:
+                load(cfg.checkpoint, cfg)
+            except CheckpointError as e:
+                raise ConfigError(str(e)) from None
+        if not isinstance(cfg.episodes, int) or cfg.episodes < 1:
+            raise ConfigError(f"episodes={cfg.episodes}: must be a positive integer")
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        sys.exit(2)
+    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+
+
+if __name__ == "__main__":
+    main()

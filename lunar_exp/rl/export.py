@@ -1,0 +1,49 @@
+"""Export the trained actor as TorchScript: flat observation (OBS_KEYS order) -> action.
+
+The file runs with plain torch (no lunar_exp, no torchrl): normalizer, MLP and the bounded
+deterministic action (tanh of the mean) are all inside it; the observation layout is stored
+in the file's extra files as JSON."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from lunar_exp.rl.models import OBS_KEYS
+from lunar_exp.task.landing import OBSERVATIONS
+
+
+class DeterministicActor(nn.Module):
+    def __init__(self, actor):
+        super().__init__()
+        seq = actor.module[0]                 # TensorDictSequential(encode, loc_scale)
+        encoder = seq[0].module               # ObsEncoder
+        mean_net = seq[1].module[0]           # MLP producing the pre-tanh mean
+        self.register_buffer("mean", encoder.normalizer.mean.float().clone())
+        self.register_buffer("std", encoder.normalizer.std.float().clone())
+        self.normalized = bool(encoder.normalizer.count > 0)
+        self.clip = float(encoder.normalizer.clip)
+        self.net = mean_net
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x = obs
+        if self.normalized:
+            x = ((obs - self.mean) / self.std).clamp(-self.clip, self.clip)
+        return torch.tanh(self.net(x))
+
+
+def export_actor(actor, path: Path) -> Path:
+    # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
+    # Every op is batch-agnostic, so the trace serves any batch size.
+    example = torch.zeros(2, sum(OBSERVATIONS.values()))
+    module = torch.jit.trace(DeterministicActor(actor).eval(), example)
+    layout = {"observations": [[k, OBSERVATIONS[k]] for k in OBS_KEYS], "action_size": 12,
+              "action_bounds": [-1.0, 1.0]}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.jit.save(module, str(tmp), _extra_files={"layout.json": json.dumps(layout)})
+    tmp.replace(path)
+    return path
