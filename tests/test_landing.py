@@ -1,0 +1,130 @@
+"""The landing MDP driven through the composer env (reference path)."""
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs, step_mdp
+
+from lunar_exp.envs.composer_env import make_composer_env
+from lunar_exp.envs.torchrl_env import ComposerLandingEnv
+from lunar_exp.sim import names as N
+from lunar_exp.task.landing import CAUSE, LandingLogic
+
+TC1 = ["scenario=tc1", "randomization=none", "randomization.total_mass.value=200",
+       "randomization.vertical_velocity.value=0.3", "env.slope=0", "env.protrusions.count=0"]
+
+
+def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
+    cfg = make_cfg(*TC1)
+    env = make_composer_env(cfg, seed=0)
+    env.reset()
+    task = env.task
+    logic = LandingLogic(cfg, task.layout, batch=1)
+    sd0 = np.array(env.physics.data.sensordata)
+    logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
+    sd = np.tile(sd0, (10, 1))[None]
+    lin = task.layout.slices[N.S_LINACC]
+    sd[:, :, lin] = [0.0, 0.0, cfg.env.gravity]        # at rest: the reading is +g
+    sd[0, 3, lin] = [0.0, 0.0, cfg.env.gravity + 8.0]  # a 2 ms spike of 8 m/s^2 at substep 3
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.info["step_lin_acc"][0] == pytest.approx(8.0)
+    assert r.info["peak_lin_acc"][0] == pytest.approx(8.0)
+    # The control-rate sample (last substep) would have seen nothing.
+    assert np.linalg.norm(sd[0, -1, lin] - [0, 0, cfg.env.gravity]) == 0
+    sd[0, 3, lin] = [0.0, 0.0, cfg.env.gravity]
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.info["step_lin_acc"][0] == pytest.approx(0.0)
+    assert r.info["peak_lin_acc"][0] == pytest.approx(8.0)           # the episode peak holds
+    assert r.terms["peak_growth_lin"][0] == 0.0
+
+
+def test_abort_threshold_terminates_with_cause(make_cfg):
+    cfg = make_cfg(*TC1)
+    env = make_composer_env(cfg, seed=0)
+    env.reset()
+    task = env.task
+    logic = LandingLogic(cfg, task.layout, batch=1)
+    sd0 = np.array(env.physics.data.sensordata)
+    logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
+    sd = np.tile(sd0, (10, 1))[None]
+    sd[0, 5, task.layout.slices[N.S_LINACC]] = [0.0, 0.0, cfg.env.gravity + 11.0]
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.terminated[0] and r.info["cause"][0] == CAUSE["lin_acc"]
+    assert r.terms["failure"][0] == -300.0
+    sd[0, 5] = np.nan
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.info["cause"][0] == CAUSE["physics"]
+
+
+def run_episode(env, action=None, max_steps=1000):
+    ts = env.reset()
+    infos = []
+    n = 0
+    while not ts.last() and n < max_steps:
+        ts = env.step(np.zeros(12) if action is None else action(n))
+        infos.append(env.task.result.info)
+        n += 1
+    return ts, infos
+
+
+def test_zero_residual_landing_tc1_touches_down_upright(make_cfg):
+    env = make_composer_env(make_cfg(*TC1), seed=0)
+    ts, infos = run_episode(env)
+    phases = [int(i["phase"][0]) for i in infos]
+    assert phases[0] == 0 and 1 in phases and phases[-1] == 2         # all three phases
+    assert max(int(i["contact_count"][0]) for i in infos) == 4        # touched down
+    assert max(max(abs(i["roll"][0]), abs(i["pitch"][0])) for i in infos) < 5.0   # upright
+    peak = infos[-1]["peak_lin_acc"][0]
+    assert np.isfinite(peak) and 0.5 < peak < 10.2
+    assert np.isfinite(infos[-1]["peak_ang_acc"][0])
+    assert infos[-1]["cause"][0] == CAUSE["success"] and ts.discount == 0.0
+
+
+def test_episode_is_exactly_400_control_steps(make_cfg):
+    cfg = make_cfg(*TC1, "task.success.terminate=false")
+    env = make_composer_env(cfg, seed=0)
+    ts, infos = run_episode(env)
+    assert len(infos) == 400 and ts.last()
+    assert infos[-1]["cause"][0] in (CAUSE["time_limit"], CAUSE["success"])
+    assert ts.discount == 1.0          # truncated, not terminated: GAE must bootstrap
+
+
+def test_torchrl_env_specs_and_done_flags(make_cfg):
+    env = ComposerLandingEnv(make_cfg(*TC1, "task.success.terminate=false"), seed=0)
+    check_env_specs(env)
+    td = env.rollout(500, break_when_any_done=True)
+    assert td.shape[0] == 400
+    assert td["next", "truncated"][-1].item() and not td["next", "terminated"][-1].item()
+    assert td["clearance"].dtype == torch.float32
+
+
+def test_seed_reproduces_an_episode(make_cfg):
+    cfg = make_cfg()   # full randomization
+    rng = np.random.RandomState(0)
+    actions = rng.uniform(-1, 1, (60, 12))
+    def rollout(seed):
+        env = ComposerLandingEnv(cfg, seed=seed)
+        td, steps = env.reset(), []
+        for a in actions:
+            td = env.step(td.set("action", torch.as_tensor(a, dtype=torch.float32)))
+            steps.append(td.clone())
+            td = step_mdp(td)
+        return torch.stack(steps)
+
+    runs = [rollout(123), rollout(123)]
+    for k in ("clearance", "joint_pos", "velocity_nt", "foot_force"):
+        torch.testing.assert_close(runs[0][k], runs[1][k], rtol=0, atol=0)
+    torch.testing.assert_close(runs[0]["next", "reward"], runs[1]["next", "reward"], rtol=0, atol=0)
+    env3 = ComposerLandingEnv(cfg, seed=124)
+    td3 = env3.rollout(5, break_when_any_done=False)
+    assert not torch.equal(td3["clearance"][0], runs[0]["clearance"][0])
+
+
+def test_slope_override_tilts_the_terrain(make_cfg):
+    env = make_composer_env(make_cfg("randomization=none", "env.slope=8"), seed=0)
+    env.reset()
+    n = env.task.episode.tilt[:, 2]
+    assert np.degrees(np.arccos(n[2])) == pytest.approx(8.0)
+    clear = env.task.result
+    assert clear is None
+    ts = env.step(np.zeros(12))
+    np.testing.assert_allclose(ts.observation["support_dir"], [0, 0, 1], atol=0.02)  # body || slope
