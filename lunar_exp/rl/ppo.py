@@ -203,13 +203,17 @@ def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo, actor, critic) -> d
                          "loss/entropy": out.get("entropy", torch.tensor(float("nan"))).item(),
                          "loss/grad_norm": float(gn)})
         epochs_done += 1
-        if np.nanmean(kls) > algo.target_kl:
+        finite = [k for k in kls if math.isfinite(k)]
+        if finite and np.mean(finite) > algo.target_kl:
             stopped_early = True
             break
     with torch.no_grad():
         v, ret = data["state_value"].reshape(-1), data["value_target"].reshape(-1)
         ev = 1.0 - torch.var(ret - v) / torch.var(ret).clamp(min=1e-8)
-    stats = {k: float(np.nanmean([l[k] for l in logs])) for k in logs[0]}
+    stats = {}
+    for k in logs[0]:
+        vals = [l[k] for l in logs if math.isfinite(l[k])]
+        stats[k] = float(np.mean(vals)) if vals else None
     stats.update({"loss/explained_variance": float(ev), "loss/epochs": epochs_done,
                   "loss/kl_early_stop": stopped_early,
                   "action_std": float(data["scale"].mean()) if "scale" in data.keys() else None})

@@ -1,0 +1,64 @@
+"""The batched C stepper against the composer reference."""
+import numpy as np
+import torch
+from torchrl.envs.utils import check_env_specs, step_mdp
+
+from lunar_exp.envs.batched import BatchedLandingEnv
+from lunar_exp.envs.torchrl_env import ComposerLandingEnv
+
+KEYS = ("clearance", "support_dir", "velocity_nt", "roll_pitch", "ang_vel", "joint_pos",
+        "joint_vel", "foot_contact", "foot_force", "peak_acc")
+
+
+def test_batched_matches_composer_step_for_step(cfg):
+    seed, n = 11, 80
+    actions = torch.as_tensor(np.random.RandomState(0).uniform(-1, 1, (n, 12)), dtype=torch.float32)
+    ref = ComposerLandingEnv(cfg, seed=seed)
+    bat = BatchedLandingEnv(cfg, 3, seed=seed)           # row 0 is seeded like the composer env
+    tr, tb = ref.reset(), bat.reset()
+    for k in KEYS:
+        torch.testing.assert_close(tb[k][0], tr[k], rtol=0, atol=1e-6)
+    assert not torch.equal(tb["joint_vel"][1], tb["joint_vel"][0]) or \
+        bat.episodes[1].total_mass != bat.episodes[0].total_mass   # other rows: own episodes
+    for t in range(n):
+        tr = ref.step(tr.set("action", actions[t]))
+        tb = bat.step(tb.set("action", actions[t].expand(3, 12).clone()))
+        # Only the solver warm start differs (mujoco.rollout restarts it each call).
+        for k in KEYS:
+            torch.testing.assert_close(tb["next", k][0], tr["next", k], rtol=1e-3, atol=2e-3,
+                                       msg=f"step {t}, {k}")
+        for name in tr["next", "terms"].keys():
+            torch.testing.assert_close(tb["next", "terms", name][0], tr["next", "terms", name],
+                                       rtol=1e-3, atol=1e-4, msg=f"step {t}, term {name}")
+        torch.testing.assert_close(tb["next", "reward"][0], tr["next", "reward"], rtol=1e-3, atol=1e-4)
+        for flag in ("done", "terminated", "truncated"):
+            assert tb["next", flag][0].item() == tr["next", flag].item()
+        assert tb["next", "info", "cause"][0].item() == tr["next", "info", "cause"].item()
+        if tr["next", "done"].item():
+            break
+        tr, tb = step_mdp(tr), step_mdp(tb)
+
+
+def test_batched_specs_and_partial_reset(cfg):
+    env = BatchedLandingEnv(cfg, 4, seed=0)
+    check_env_specs(env)
+    td = env.reset()
+    for _ in range(3):
+        td = step_mdp(env.step(td.set("action", torch.zeros(4, 12))))
+    before = td["clearance"].clone()
+    mask = torch.tensor([[True], [False], [False], [True]])
+    out = env.reset(td.set("_reset", mask))
+    assert torch.equal(out["clearance"][1:3], before[1:3])     # untouched rows keep their state
+    assert not torch.equal(out["clearance"][0], before[0])
+    assert (env.logic.step_count == torch.tensor([0, 3, 3, 0]).numpy()).all()
+
+
+def test_divergence_ends_episode_as_physics_failure(cfg):
+    env = BatchedLandingEnv(cfg, 2, seed=0)
+    td = env.reset()
+    env.state[0, 1 + 7:] = 1e12          # absurd qvel of env 0 in the carried MuJoCo state
+    out = env.step(td.set("action", torch.zeros(2, 12)))["next"]
+    from lunar_exp.task.landing import CAUSE
+    assert out["info", "cause"][0].item() == CAUSE["physics"]
+    assert out["terminated"][0].item() and not out["terminated"][1].item()
+    assert torch.isfinite(out["clearance"]).all()

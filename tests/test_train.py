@@ -1,0 +1,123 @@
+"""PPO end to end on the smoke budget: parameters move, checkpoints round-trip, resume
+continues, evaluate writes its metrics, the exported actor matches."""
+import json
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from lunar_exp.config import compose
+from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size
+from lunar_exp.train import run
+
+SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "algo.total_frames=1024", "eval.every=0"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run")
+    cfg = compose(SMOKE)
+    summary = run(cfg, d, progress=False)
+    return cfg, d, summary
+
+
+def fresh_actor(cfg):
+    torch.manual_seed(cfg.seed)
+    return build_actor_critic(cfg.algo, obs_size())
+
+
+def test_two_iterations_change_parameters_and_normalizer(trained):
+    cfg, d, summary = trained
+    assert summary["iteration"] == 2 and summary["frames"] == 1024
+    ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
+    actor0, critic0, _ = fresh_actor(cfg)
+    init, final = actor0.state_dict(), ck["actor"]
+    moved = [k for k in init if "normalizer" not in k and not torch.equal(init[k], final[k])]
+    assert moved, "PPO did not change the actor"
+    assert not all(torch.equal(v, ck["critic"][k]) for k, v in critic0.state_dict().items())
+    norm_count = [v for k, v in final.items() if k.endswith("normalizer.count")][0]
+    assert norm_count.item() == 1024       # statistics of both collected batches
+
+
+def test_checkpoint_restores_actor_and_normalizer(trained):
+    cfg, d, _ = trained
+    ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
+    actor, _, norm = fresh_actor(cfg)
+    actor.load_state_dict(ck["actor"])
+    assert norm.count.item() > 0
+    saved_mean = [v for k, v in ck["actor"].items() if k.endswith("normalizer.mean")][0]
+    torch.testing.assert_close(norm.mean, saved_mean)
+    assert ck["config"]["algo"]["hidden"] == [64, 64] and ck["git_revision"]
+    assert (d / "metrics.jsonl").is_file() and (d / "config.yaml").is_file()
+
+
+def test_resume_continues_frame_count(trained, tmp_path):
+    cfg, d, _ = trained
+    cfg2 = compose(SMOKE + ["algo.total_frames=2048", f"resume={d / 'checkpoints' / 'final.pt'}"])
+    summary = run(cfg2, tmp_path / "resumed", progress=False)
+    assert summary["frames"] == 2048 and summary["iteration"] == 4
+    rows = [json.loads(l) for l in open(tmp_path / "resumed" / "metrics.jsonl")]
+    assert [r["frames"] for r in rows] == [1536, 2048]
+
+
+def test_refuses_checkpoint_of_another_robot(trained):
+    cfg, d, _ = trained
+    with pytest.raises(ckpt_io.CheckpointError, match="another robot"):
+        ckpt_io.load(d / "checkpoints" / "final.pt", compose(SMOKE + ["robot.leg.thigh_length=0.6"]))
+
+
+def test_evaluate_writes_metrics_for_checkpoint_and_nominal(trained, tmp_path):
+    from lunar_exp.evaluate import evaluate
+
+    cfg, d, _ = trained
+    for policy in ("checkpoint", "nominal"):
+        ecfg = compose(["+experiment=smoke", "scenario=tc1", f"policy={policy}", "episodes=2",
+                        f"checkpoint={d / 'checkpoints' / 'final.pt'}", "export=true"],
+                       config_name="evaluate")
+        out = tmp_path / policy
+        result = evaluate(ecfg, out)
+        saved = json.loads((out / "eval.json").read_text())
+        assert saved["summary"]["episodes"] == 2 == len(saved["episodes"])
+        for k in ("return", "success_rate", "peak_lin_acc", "peak_ang_acc", "min_base_height",
+                  "compression", "max_ang_vel", "max_abs_roll", "max_abs_pitch",
+                  "terms/torque_effort", "cause/success"):
+            assert k in saved["summary"], k
+        assert "episode-peak linear acc" in (out / "eval.md").read_text()
+        assert result["scenario"] == "tc1"
+        evaluate(ecfg, out)                                   # a second run keeps the first
+        assert (out / "eval.json").is_file() and (out / "eval.1.json").is_file()
+    assert (tmp_path / "checkpoint" / "actor.pt").is_file()
+
+
+def test_exported_actor_matches(trained, tmp_path):
+    from lunar_exp.envs.factory import make_env
+    from lunar_exp.rl.export import export_actor
+
+    cfg, d, _ = trained
+    ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
+    actor, _, _ = fresh_actor(cfg)
+    actor.load_state_dict(ck["actor"])
+    path = export_actor(actor, tmp_path / "actor.pt")
+    env = make_env(cfg, 5, seed=3)
+    td = env.reset()
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        expected = actor(td.clone())["action"]
+    files = {"layout.json": ""}
+    scripted = torch.jit.load(str(path), _extra_files=files)
+    layout = json.loads(files["layout.json"])
+    assert [k for k, _ in layout["observations"]] == list(OBS_KEYS)
+    flat = torch.cat([td[k] for k in OBS_KEYS], -1)
+    torch.testing.assert_close(scripted(flat), expected, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_smoke_preset_leaves_checkpoint_metrics_and_offline_wandb(tmp_path):
+    cfg = compose(["reward=paper", "env.slope=8", "+experiment=smoke", "wandb.mode=offline"])
+    run(cfg, tmp_path, progress=False)
+    assert (tmp_path / "checkpoints" / "final.pt").is_file()
+    assert (tmp_path / "checkpoints" / "best.pt").is_file()
+    rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
+    assert rows[-1]["frames"] == 2048 and "eval/success_rate" in rows[-1]
+    assert list((tmp_path / "wandb").glob("offline-run-*"))
