@@ -81,6 +81,7 @@ class LandingTask(composer.Task):
             pad = np.full((self._substeps - len(sd), sd.shape[-1]) if len(sd) else
                           (self._substeps, physics.model.nsensordata), np.nan)
             sd = np.concatenate([sd.reshape(-1, pad.shape[-1]), pad])
+        self.last_substep_sensors = sd          # (substeps, nsensordata), for analysis
         self.result = self.logic.step(self._action, sd[None])
         self._obs = self.result.obs
 

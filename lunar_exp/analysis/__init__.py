@@ -1,0 +1,1 @@
+"""Post-hoc analysis of recorded episodes (touchdowns, tables)."""
