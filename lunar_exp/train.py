@@ -21,6 +21,10 @@ def run(cfg: DictConfig, run_dir: Path, choices: dict | None = None, group: str 
     from lunar_exp.rl.ppo import train
 
     run_dir = Path(run_dir)
+    for old in ("metrics.jsonl", "checkpoints"):
+        if (run_dir / old).exists():
+            raise ConfigError(f"hydra.run.dir={run_dir}: already holds a run ({old}); choose a "
+                              "new run dir (resume=PATH continues a run into a new one)")
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     logger = RunLogger(cfg, run_dir, choices=choices, group=group)
@@ -69,7 +73,11 @@ def main(cfg: DictConfig) -> None:
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)
     choices, group = _sweep_group()
-    run(cfg, Path(HydraConfig.get().runtime.output_dir), choices=choices, group=group)
+    try:
+        run(cfg, Path(HydraConfig.get().runtime.output_dir), choices=choices, group=group)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

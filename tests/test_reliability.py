@@ -1,0 +1,92 @@
+"""Interrupted runs resume, results are never overwritten, bad checkpoints are refused,
+the same seed gives the same metrics."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from lunar_exp.config import compose
+from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.train import run
+from lunar_exp.validate import ConfigError
+
+TINY = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total_frames=1024"]
+VOLATILE = ("fps", "fps_total")
+
+
+def test_same_seed_same_metrics(tmp_path):
+    rows = []
+    for name in ("a", "b"):
+        run(compose(TINY), tmp_path / name, progress=False)
+        rows.append([{k: v for k, v in json.loads(l).items() if k not in VOLATILE}
+                     for l in open(tmp_path / name / "metrics.jsonl")])
+    assert rows[0] == rows[1] and len(rows[0]) == 2
+    run(compose(TINY + ["seed=1"]), tmp_path / "c", progress=False)
+    other = [json.loads(l) for l in open(tmp_path / "c" / "metrics.jsonl")]
+    assert other[0]["loss/critic"] != rows[0][0]["loss/critic"]
+
+
+def test_new_run_never_overwrites_an_old_one(tmp_path):
+    run(compose(TINY), tmp_path, progress=False)
+    before = (tmp_path / "metrics.jsonl").read_bytes()
+    with pytest.raises(ConfigError, match="already holds a run"):
+        run(compose(TINY), tmp_path, progress=False)
+    assert (tmp_path / "metrics.jsonl").read_bytes() == before
+
+
+def test_corrupt_or_incompatible_checkpoint_refused(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ckpt_io.CheckpointError, match="unreadable"):
+        ckpt_io.load(bad)
+    run(compose(TINY), tmp_path / "r", progress=False)
+    ck = torch.load(tmp_path / "r" / "checkpoints" / "final.pt", weights_only=False)
+    ck["observations"] = {**ck["observations"], "clearance": 2}
+    torch.save(ck, tmp_path / "other_obs.pt")
+    with pytest.raises(ckpt_io.CheckpointError, match="trained on observations"):
+        ckpt_io.load(tmp_path / "other_obs.pt")
+
+
+def test_atomic_save_leaves_no_partial_file(tmp_path, monkeypatch):
+    target = tmp_path / "ck.pt"
+    ckpt_io.atomic_save({"a": 1}, target)
+
+    def boom(obj, f):
+        open(f, "wb").write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(torch, "save", boom)
+    with pytest.raises(OSError):
+        ckpt_io.atomic_save({"a": 2}, target)
+    monkeypatch.undo()
+    assert torch.load(target)["a"] == 1 and list(tmp_path.iterdir()) == [target]
+
+
+@pytest.mark.slow
+def test_sigterm_checkpoints_and_resume_continues(tmp_path):
+    run_dir = tmp_path / "run"
+    cmd = [sys.executable, "-m", "lunar_exp.train", "+experiment=smoke", "wandb.mode=offline",
+           "algo.total_frames=1000000", "eval.every=0", "checkpoint.every=0",
+           f"hydra.run.dir={run_dir}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "WANDB_SILENT": "true"})
+    metrics = run_dir / "metrics.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (metrics.exists() and metrics.read_text().count("\n") >= 2):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    assert "stopped by SIGTERM" in out
+    last = run_dir / "checkpoints" / "last.pt"
+    ck = ckpt_io.load(last)
+    assert ck["frames"] >= 1024 and not (run_dir / "checkpoints" / "final.pt").exists()
+    assert list((run_dir / "wandb").glob("offline-run-*"))
+    resumed = run(compose(TINY + [f"algo.total_frames={ck['frames'] + 512}", f"resume={last}"]),
+                  tmp_path / "resumed", progress=False)
+    assert resumed["frames"] == ck["frames"] + 512 and resumed["iteration"] == ck["iteration"] + 1
