@@ -93,9 +93,10 @@ FOOTER = """
   gravity, so free fall reads 1.62 m/s^2); the paper's limits are 2.0 m/s^2 and 12 rad/s^2;
 * touchdowns: separate contact intervals of each foot (force above 1 N) at substep resolution;
 * settle time: start of the 0.9 s stability window that made the landing a success;
-* on 8 deg the rear (or downhill) feet chatter and the body stays tilted more than 2 deg from the
-  support plane for the whole 8 s: the nominal posture does not meet the stability window
-  there, which is what the policy has to learn.
+* on 8 deg some feet chatter (many short contacts) and the body settles pitched about 3 deg
+  against the support plane (mean over the last 2 s: 3.0 deg at 0.3 m/s, 3.4 deg at 0.8 m/s),
+  above the 2 deg of the stability window, so the nominal posture never succeeds there: that
+  is what the policy has to learn.
 """
 
 
