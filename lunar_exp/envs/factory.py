@@ -16,7 +16,8 @@ def scenario_randomization(cfg):
                              f"known: {sorted(cfg.randomization)}")
     # Each scenario entry replaces the training entry whole (a fixed value replaces a range).
     merged = OmegaConf.to_container(cfg.randomization, resolve=True)
-    merged.update(OmegaConf.to_container(OmegaConf.create(dict(over)), resolve=True))
+    if over:
+        merged.update(OmegaConf.to_container(cfg.scenario.randomization, resolve=True))
     return OmegaConf.create(merged)
 
 

@@ -1,0 +1,103 @@
+"""Learning benchmark: PPO on test condition 3 against the nominal posture.
+
+Trains `python -m lunar_exp.train +experiment=tc3 algo.total_frames=N` (or reads an existing
+run with --run-dir), then scores the best checkpoint and `policy=nominal` on scenario tc3 with
+the same episodes (same seeds), and writes benchmarks/results/learning_tc3.{json,md,png}.
+Usage: python benchmarks/learning.py [--frames 5000000] [--run-dir DIR] [--episodes 64]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from lunar_exp.config import compose  # noqa: E402
+from lunar_exp.evaluate import evaluate, markdown  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "benchmarks" / "results"
+
+
+def curve(rows, out_png: Path):
+    ev = [r for r in rows if r.get("eval/return") is not None]
+    tr = [r for r in rows if r.get("train/recent_return") is not None]
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
+    ax[0].plot([r["frames"] for r in tr], [r["train/recent_return"] for r in tr], label="train (last 100 episodes)")
+    ax[0].plot([r["frames"] for r in ev], [r["eval/return"] for r in ev], "o-", label="eval (deterministic)")
+    ax[0].set_title("episode return")
+    ax[1].plot([r["frames"] for r in tr], [r["train/recent_success_rate"] for r in tr], label="train")
+    ax[1].plot([r["frames"] for r in ev], [r["eval/success_rate"] for r in ev], "o-", label="eval")
+    ax[1].set_title("success rate")
+    ax[2].plot([r["frames"] for r in ev], [r["eval/peak_lin_acc"] for r in ev], "o-", label="eval peak lin acc")
+    ax[2].axhline(2.0, color="k", ls="--", lw=0.8, label="limit 2.0")
+    ax[2].set_title("episode-peak linear acceleration (m/s^2)")
+    for a in ax:
+        a.set_xlabel("frames")
+        a.legend()
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--frames", type=int, default=5_000_000)
+    p.add_argument("--run-dir", type=Path)
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--checkpoint", default="best.pt")
+    args = p.parse_args()
+    run_dir = args.run_dir
+    if run_dir is None:
+        run_dir = ROOT / "outputs" / "learning_tc3"
+        subprocess.run([sys.executable, "-m", "lunar_exp.train", "+experiment=tc3",
+                        f"algo.total_frames={args.frames}", "eval.every=50", "checkpoint.every=250",
+                        f"hydra.run.dir={run_dir}"], check=True)
+    rows = [json.loads(l) for l in open(run_dir / "metrics.jsonl")]
+    OUT.mkdir(parents=True, exist_ok=True)
+    ck = run_dir / "checkpoints" / args.checkpoint
+    results = {}
+    for policy in ("nominal", "checkpoint"):
+        cfg = compose(["scenario=tc3", f"policy={policy}", f"checkpoint={ck}",
+                       f"episodes={args.episodes}", "seed=12345"], config_name="evaluate")
+        results[policy] = evaluate(cfg, run_dir / f"bench_eval_{policy}")
+    nominal, learned = results["nominal"]["summary"], results["checkpoint"]["summary"]
+    last = rows[-1]
+    train_info = {"frames": last["frames"], "iterations": last["iteration"],
+                  "wall_time_s": None, "fps_total": last.get("fps_total")}
+    summary_file = run_dir / "summary.json"
+    if summary_file.exists():
+        s = json.loads(summary_file.read_text())
+        train_info.update(wall_time_s=s.get("wall_time_s"), fps_total=s.get("fps_total"))
+    verdict = {
+        "peak_lin_acc_better": learned["peak_lin_acc"] < nominal["peak_lin_acc"],
+        "success_rate_better": learned["success_rate"] > nominal["success_rate"],
+    }
+    out = {"scenario": "tc3", "episodes": args.episodes, "checkpoint": str(ck.relative_to(ROOT))
+           if ck.is_relative_to(ROOT) else str(ck), "training": train_info, "verdict": verdict,
+           "nominal": nominal, "learned": learned}
+    (OUT / "learning_tc3.json").write_text(json.dumps(out, indent=2))
+    curve(rows, OUT / "learning_tc3.png")
+    table = markdown(results["checkpoint"], {"nominal posture": nominal, "learned (PPO)": learned})
+    wall = train_info["wall_time_s"]
+    md = (f"# Learning benchmark: PPO on test condition 3\n\n"
+          f"Training: {train_info['frames']} frames, {train_info['iterations']} iterations, "
+          f"{'-' if wall is None else f'{wall / 60:.0f} min'} wall, "
+          f"{train_info['fps_total'] or 0:.0f} frames/s on this machine (2 CPU cores); "
+          f"the paper's PPO table, `+experiment=tc3`. Evaluation: {args.episodes} episodes each, "
+          f"same seeds, deterministic policy, checkpoint `{args.checkpoint}`.\n\n"
+          f"Learned beats nominal on episode-peak linear acceleration: "
+          f"**{verdict['peak_lin_acc_better']}**; on success rate: **{verdict['success_rate_better']}**.\n\n"
+          f"{table}\n![learning curve](learning_tc3.png)\n")
+    (OUT / "learning_tc3.md").write_text(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

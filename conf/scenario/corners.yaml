@@ -1,0 +1,10 @@
+# The hard corner of the randomization envelope (soak test): heaviest robot, fastest landing,
+# steepest slope, all protrusions.
+name: corners
+description: "360 kg, 0.8 m/s vertical + 0.2 m/s horizontal, steepest slope, all protrusions"
+randomization:
+  total_mass:          {distribution: fixed, value: 360.0}
+  vertical_velocity:   {distribution: fixed, value: 0.8}
+  horizontal_velocity: {distribution: fixed, value: 0.2}
+  slope:               {distribution: fixed, value: "${env.slope}"}
+  protrusion_count:    {distribution: fixed, value: "${env.protrusions.max_count}"}
