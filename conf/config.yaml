@@ -3,8 +3,8 @@ defaults:
   - robot: paper
   - env: paper
   - task: paper
-  - reward: paper
   - randomization: paper
+  - reward: paper               # after randomization: an ablation may override it
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
   - _self_

@@ -159,6 +159,8 @@ class RewardFunction:
     def __init__(self, reward_cfg, control_timestep: float):
         self.terms = {}
         for name, entry in reward_cfg.terms.items():
+            if entry is None:   # an ablation removes a term by setting it to null
+                continue
             if name not in TERMS:
                 raise ValueError(f"reward.terms.{name}: unknown reward term; known: {sorted(TERMS)}")
             params = dict(entry.get("params") or {})

@@ -1,0 +1,8 @@
+# @package _global_
+# Ablation: end-to-end joint targets over the whole joint range, no nominal posture (paper 5.1).
+defaults:
+  - /reward/paper@reward
+  - _self_
+task:
+  action:
+    residual: false

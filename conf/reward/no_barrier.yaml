@@ -1,0 +1,7 @@
+# Ablation: no barrier between the acceleration limits and the abort thresholds (paper 5.2.3).
+defaults:
+  - paper
+  - _self_
+terms:
+  lin_acc_barrier: null
+  ang_acc_barrier: null

@@ -1,0 +1,7 @@
+# Ablation: no episode-peak growth penalty (paper 5.2.2).
+defaults:
+  - paper
+  - _self_
+terms:
+  peak_growth_lin: null
+  peak_growth_ang: null
