@@ -47,6 +47,25 @@ INFO = {
 }
 
 
+def phase_update(phase: np.ndarray, touched: np.ndarray, v_n: np.ndarray,
+                 rest_velocity: float) -> np.ndarray:
+    """One step of the phase label: contact preparation until the first touchdown; energy
+    dissipation until the body first stops moving into the terrain (v_n >= rest_velocity, the
+    maximum compression); stabilization afterwards. Monotone: a phase never returns."""
+    phase = np.where(touched & (phase == 0), 1, phase)
+    return np.where((phase == 1) & (v_n >= rest_velocity), 2, phase)
+
+
+def split_phases(touched: np.ndarray, v_n: np.ndarray, rest_velocity: float = 0.0) -> np.ndarray:
+    """Phase labels (T,) of a recorded episode; touched[t]: some foot has touched down by
+    step t, v_n[t]: normal velocity."""
+    phase, out = np.zeros(1, dtype=np.int64), []
+    for t in range(len(v_n)):
+        phase = phase_update(phase, np.array([touched[t]]), np.array([v_n[t]]), rest_velocity)
+        out.append(int(phase[0]))
+    return np.array(out)
+
+
 @dataclass
 class StepResult:
     obs: dict
@@ -187,11 +206,7 @@ class LandingLogic:
         self.max_stroke = np.where(self.touched, np.maximum(
             self.max_stroke, self.td_clearance - geo["clearance"]), 0.0)
         self.min_clearance = np.minimum(self.min_clearance, geo["clearance"])
-        # Phases: preparation until the first touchdown; dissipation until the body first
-        # stops moving into the terrain (maximum compression); stabilization after. Monotone.
-        self.phase = np.where(self.touched & (self.phase == 0), 1, self.phase)
-        self.phase = np.where((self.phase == 1) & (geo["v_n"] >= cfg_t.phases.rest_velocity),
-                              2, self.phase)
+        self.phase = phase_update(self.phase, self.touched, geo["v_n"], cfg_t.phases.rest_velocity)
 
         # Terminations, each with its cause.
         lim = cfg_t.limits
