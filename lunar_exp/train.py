@@ -27,6 +27,9 @@ def run(cfg: DictConfig, run_dir: Path, choices: dict | None = None, group: str 
                               "new run dir (resume=PATH continues a run into a new one)")
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    # What the report groups runs by: the Hydra choices (reward variant, ...) and the sweep.
+    (run_dir / "run_info.json").write_text(json.dumps({"choices": choices or {}, "group": group,
+                                                       "seed": cfg.seed}, indent=2))
     logger = RunLogger(cfg, run_dir, choices=choices, group=group)
     try:
         summary = train(cfg, run_dir, logger, progress=progress)
