@@ -80,7 +80,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     eval_rand = scenario_randomization(cfg)
     env = make_env(cfg, algo.num_envs, seed=cfg.seed,
                    randomization=eval_rand if cfg.train_on_scenario else None)
-    eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.seed + 1_000_003, randomization=eval_rand)
+    eval_seed = cfg.seed + 1_000_003
+    eval_env = make_env(cfg, cfg.eval.episodes, seed=eval_seed, randomization=eval_rand)
     term_names = list(env.observation_spec["terms"].keys())
     actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec))
     actor, critic = actor.to(device), critic.to(device)
@@ -145,6 +146,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
             last = frames >= int(algo.total_frames) or stop.requested is not None
             if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
+                eval_env.set_seed(eval_seed)   # every evaluation scores the same episodes
                 ev = summarize(evaluate_policy(eval_env, actor, cfg.eval.episodes,
                                                int(cfg.env.episode_steps), term_names))
                 row.update({f"eval/{k}": v for k, v in ev.items()})
