@@ -13,16 +13,22 @@ TC1 = ["scenario=tc1", "randomization=none", "randomization.total_mass.value=200
        "randomization.vertical_velocity.value=0.3", "env.slope=0", "env.protrusions.count=0"]
 
 
-def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
-    cfg = make_cfg(*TC1)
+def logic_at_start(cfg):
+    """A fresh MDP on the initial state of a tc1 episode, and that state's sensordata
+    repeated over the 10 substeps of one control step (to edit by hand)."""
     env = make_composer_env(cfg, seed=0)
     env.reset()
     task = env.task
     logic = LandingLogic(cfg, task.layout, batch=1)
     sd0 = np.array(env.physics.data.sensordata)
     logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
-    sd = np.tile(sd0, (10, 1))[None]
-    lin = task.layout.slices[N.S_LINACC]
+    return logic, task.layout, np.tile(sd0, (10, 1))[None]
+
+
+def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
+    cfg = make_cfg(*TC1)
+    logic, layout, sd = logic_at_start(cfg)
+    lin = layout.slices[N.S_LINACC]
     sd[:, :, lin] = [0.0, 0.0, cfg.env.gravity]        # at rest: the reading is +g
     sd[0, 3, lin] = [0.0, 0.0, cfg.env.gravity + 8.0]  # a 2 ms spike of 8 m/s^2 at substep 3
     r = logic.step(np.zeros((1, 12)), sd)
@@ -39,14 +45,8 @@ def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
 
 def test_abort_threshold_terminates_with_cause(make_cfg):
     cfg = make_cfg(*TC1)
-    env = make_composer_env(cfg, seed=0)
-    env.reset()
-    task = env.task
-    logic = LandingLogic(cfg, task.layout, batch=1)
-    sd0 = np.array(env.physics.data.sensordata)
-    logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
-    sd = np.tile(sd0, (10, 1))[None]
-    sd[0, 5, task.layout.slices[N.S_LINACC]] = [0.0, 0.0, cfg.env.gravity + 11.0]
+    logic, layout, sd = logic_at_start(cfg)
+    sd[0, 5, layout.slices[N.S_LINACC]] = [0.0, 0.0, cfg.env.gravity + 11.0]
     r = logic.step(np.zeros((1, 12)), sd)
     assert r.terminated[0] and r.info["cause"][0] == CAUSE["lin_acc"]
     assert r.terms["failure"][0] == -300.0
