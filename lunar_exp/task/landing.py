@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
+from omegaconf import OmegaConf
 
 from lunar_exp.sim import names as N
 from lunar_exp.sim import robot as R
@@ -47,6 +49,13 @@ INFO = {
 }
 
 
+def _plain(node):
+    """A resolved config subtree as nested SimpleNamespace (fast attribute access)."""
+    def conv(x):
+        return SimpleNamespace(**{k: conv(v) for k, v in x.items()}) if isinstance(x, dict) else x
+    return conv(OmegaConf.to_container(node, resolve=True))
+
+
 def phase_update(phase: np.ndarray, touched: np.ndarray, v_n: np.ndarray,
                  rest_velocity: float) -> np.ndarray:
     """One step of the phase label: contact preparation until the first touchdown; energy
@@ -78,7 +87,11 @@ class StepResult:
 
 class LandingLogic:
     def __init__(self, cfg, layout: SensorLayout, batch: int):
-        self.cfg = cfg
+        # Plain attribute copies of the config read in the hot path: OmegaConf attribute
+        # access costs ~20 % of a batched step.
+        self.task_cfg = _plain(cfg.task)
+        self.gravity = float(cfg.env.gravity)
+        self.divergence_velocity = float(cfg.env.divergence_velocity)
         self.layout = layout
         self.B = batch
         t = cfg.task
@@ -113,7 +126,7 @@ class LandingLogic:
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges."""
         a = np.clip(action, -1.0, 1.0)
-        act = self.cfg.task.action
+        act = self.task_cfg.action
         if act.residual:
             q = self.q_nom + math.radians(act.scale_deg) * a
         else:
@@ -133,7 +146,7 @@ class LandingLogic:
         self.min_clearance[rows] = np.inf
         self.tilt[rows] = tilt
         self.rocks[rows] = rocks
-        sig = extract(self.layout, sensordata[:, None], self.cfg.env.gravity)
+        sig = extract(self.layout, sensordata[:, None], self.gravity)
         geo = self._geometry(sig, rows)
         self.min_clearance[rows] = geo["clearance"]
         return self._observe(sig, geo, rows)
@@ -149,7 +162,7 @@ class LandingLogic:
         v_n, v_t = G.decompose_velocity(sig.lin_vel, frame)
         geo = dict(rot=rot, n=n, frame=frame, clearance=clear, v_n=v_n, v_t=v_t,
                    roll_pitch=G.roll_pitch(frame, rot), tilt=G.tilt_angle(n, rot), points=pts)
-        if self.cfg.task.observation.frame == "world":
+        if self.task_cfg.observation.frame == "world":
             # Ablation: the same quantities in the world frame (no terrain awareness).
             z = np.tile([0.0, 0.0, 1.0], (len(v_n), 1))
             wframe = G.support_frame(z, rot)
@@ -162,7 +175,7 @@ class LandingLogic:
         return geo
 
     def _contact(self, sig: Signals):
-        thr = self.cfg.task.observation.contact_force_threshold
+        thr = self.task_cfg.observation.contact_force_threshold
         return sig.foot_force[:, -1] > thr, sig.foot_force.mean(1)
 
     def _observe(self, sig: Signals, geo: dict, rows) -> dict:
@@ -184,9 +197,9 @@ class LandingLogic:
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
         """action (B, 12) in [-1, 1] as applied; sensordata (B, S, nsensordata)."""
-        cfg_t = self.cfg.task
+        cfg_t = self.task_cfg
         rows = slice(None)
-        sig = extract(self.layout, sensordata, self.cfg.env.gravity)
+        sig = extract(self.layout, sensordata, self.gravity)
         geo = self._geometry(sig, rows)
         self.step_count += 1
 
@@ -210,7 +223,7 @@ class LandingLogic:
 
         # Terminations, each with its cause.
         lim = cfg_t.limits
-        vmax = self.cfg.env.divergence_velocity
+        vmax = self.divergence_velocity
         diverged = ~sig.finite | (np.abs(sig.lin_vel).max(-1) > vmax) | \
             (np.abs(sig.ang_vel).max(-1) > vmax) | (np.abs(sig.joint_vel).max(-1) > vmax)
         checks = [("physics", diverged),
@@ -271,6 +284,6 @@ class LandingLogic:
     def buffering_sufficient(self) -> np.ndarray:
         """The legs compressed at least `stroke_fraction` of the stroke needed to stop the
         touchdown speed at the linear-acceleration limit, v_td^2 / (2 a_limit)."""
-        b = self.cfg.task.buffering
-        need = b.stroke_fraction * self.td_speed ** 2 / (2 * self.cfg.task.limits.lin_acc.limit)
+        b = self.task_cfg.buffering
+        need = b.stroke_fraction * self.td_speed ** 2 / (2 * self.task_cfg.limits.lin_acc.limit)
         return self.touched & (self.max_stroke >= np.maximum(need, b.min_stroke))
