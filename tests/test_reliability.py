@@ -90,3 +90,23 @@ def test_sigterm_checkpoints_and_resume_continues(tmp_path):
     resumed = run(compose(TINY + [f"algo.total_frames={ck['frames'] + 512}", f"resume={last}"]),
                   tmp_path / "resumed", progress=False)
     assert resumed["frames"] == ck["frames"] + 512 and resumed["iteration"] == ck["iteration"] + 1
+
+
+def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
+    from lunar_exp.rl import ppo
+
+    calls = {"n": 0}
+    real = ppo._ppo_update
+
+    def flaky(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise RuntimeError("simulated crash")
+        return real(*a, **k)
+
+    monkeypatch.setattr(ppo, "_ppo_update", flaky)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        run(compose(TINY), tmp_path, progress=False)
+    ck = ckpt_io.load(tmp_path / "checkpoints" / "last.pt")
+    assert ck["iteration"] == 1 and ck["frames"] == 512     # the batch that crashed is not counted
+    assert len((tmp_path / "metrics.jsonl").read_text().splitlines()) == 1

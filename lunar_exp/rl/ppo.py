@@ -46,6 +46,21 @@ def evaluate_policy(env, policy, episodes_needed: int, max_steps: int, term_name
     return eps[:episodes_needed]
 
 
+class _checkpoint_on_crash:
+    """An exception out of the training loop still leaves last.pt behind."""
+
+    def __init__(self, save):
+        self.save = save
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and issubclass(exc_type, Exception):
+            self.save("last.pt")
+        return False
+
+
 class _Stop:
     """SIGINT/SIGTERM -> finish the current iteration, checkpoint, close loggers."""
 
@@ -121,17 +136,17 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                      extra={"best_eval_return": best, "eval_return": eval_return})
 
     stop_reason = "total_frames"
-    with _Stop() as stop:
+    with _Stop() as stop, _checkpoint_on_crash(save):
         for data in collector:
             data = data.to(device)
-            frames += data.numel()
-            iteration += 1
             finished = tracker.update(data)
             recent = (recent + finished)[-100:]
             # PPO sees rewards times algo.reward_scale (value targets of order 1); every logged
             # return is in the reward's own units.
             data.set(("next", "reward"), data.get(("next", "reward")) * algo.reward_scale)
             stats = _ppo_update(data, loss_fn, gae, optim, algo, actor, critic)
+            frames += data.numel()     # counted once trained on: a checkpoint never skips a batch
+            iteration += 1
             # Normalizer statistics advance after the update: the update saw the same
             # normalization the batch was collected with.
             norm.update(torch.cat([data[k] for k in OBS_KEYS], -1))
