@@ -151,7 +151,8 @@ def validate(cfg) -> None:
 
     if "algo" in cfg:
         a = cfg.algo
-        for k in ("frames_per_batch", "minibatch_size", "epochs", "num_envs", "total_frames"):
+        for k in ("frames_per_batch", "minibatch_size", "epochs", "num_envs", "total_frames",
+                  "collect_threads"):
             _num(cfg, f"algo.{k}", lo=1, integer=True)
         if a.minibatch_size > a.frames_per_batch:
             raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than "

@@ -19,3 +19,4 @@ total_frames: 10_000_000    # not in the paper: ~25k episodes of 400 steps
 init_std: 0.1               # initial action std: small, so exploring stays near the nominal landing
 reward_scale: 0.01          # PPO learns from reward x this (returns of order 1); logs are unscaled
 normalize_advantage: true
+collect_threads: 1          # torch threads while collecting (the update uses the top-level threads)

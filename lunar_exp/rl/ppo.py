@@ -84,7 +84,10 @@ class _Stop:
 def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     """Train PPO; returns the final summary. Checkpoints land in run_dir/checkpoints."""
     algo = cfg.algo
-    torch.set_num_threads(cfg.threads)
+    # Few torch threads while collecting (algo.collect_threads): the policy call is small, and
+    # idle OpenMP threads spin and steal the cores MuJoCo's rollout threads need. The update
+    # uses cfg.threads.
+    torch.set_num_threads(algo.collect_threads)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     device = resolve_device(cfg.device)
@@ -144,7 +147,9 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             # PPO sees rewards times algo.reward_scale (value targets of order 1); every logged
             # return is in the reward's own units.
             data.set(("next", "reward"), data.get(("next", "reward")) * algo.reward_scale)
+            torch.set_num_threads(cfg.threads)
             stats = _ppo_update(data, loss_fn, gae, optim, algo, actor, critic)
+            torch.set_num_threads(algo.collect_threads)
             frames += data.numel()     # counted once trained on: a checkpoint never skips a batch
             iteration += 1
             # Normalizer statistics advance after the update: the update saw the same
