@@ -4,7 +4,8 @@
              task logic, no Python per env (1 and 2 threads): the physics floor
   naive      TorchRL Collector over one composer env, the paper's [512, 512] actor in the loop
   batched    TorchRL Collector over the batched env (N = 16 and 64), same actor
-  ppo        end-to-end PPO with the paper's settings (16 envs, 2048 frames, 5 epochs)
+  ppo        end-to-end PPO with the paper's settings (16 envs, 2048 frames, 5 epochs), and
+             two variants: 2 torch threads while collecting, 64 envs
   rss        peak resident memory of a process stepping the batched env with N = 16 and 256
 
 Prints a table, then one JSON object as the last line; --out writes that JSON to a file.
@@ -69,13 +70,13 @@ def collector_fps(cfg, env, frames: int, fpb: int) -> float:
     return n / dt
 
 
-def ppo_fps(cfg, iterations: int) -> float:
+def ppo_fps(cfg, iterations: int, *overrides) -> float:
     from lunar_exp.rl.logger import RunLogger
     from lunar_exp.rl.ppo import train
 
     fpb = cfg.algo.frames_per_batch
     c = compose(["wandb.mode=disabled", "eval.every=0", "checkpoint.every=0",
-                 f"algo.total_frames={fpb * iterations}", "eval.episodes=2"])
+                 f"algo.total_frames={fpb * iterations}", "eval.episodes=2", *overrides])
     with tempfile.TemporaryDirectory() as d:
         log = RunLogger(c, d)
         summary = train(c, d, log, progress=False)
@@ -114,6 +115,8 @@ def main():
                                           4096 if q else 40960, 4096)
     res["batched_fps"] = max(res["batched_fps_16"], res["batched_fps_64"])
     res["ppo_fps"] = ppo_fps(cfg, 2 if q else 12)
+    res["ppo_fps_collect_threads_2"] = ppo_fps(cfg, 2 if q else 12, "algo.collect_threads=2")
+    res["ppo_fps_64_envs"] = ppo_fps(cfg, 2 if q else 12, "algo.num_envs=64")
     res["rss_mib_16"] = rss_child(16)
     res["rss_mib_256"] = rss_child(256)
     res["batched_over_floor"] = res["batched_fps"] / res["floor_fps"]
@@ -124,7 +127,9 @@ def main():
             ("Collector over one composer env (naive)", "naive_fps"),
             ("Collector over batched env, N=16", "batched_fps_16"),
             ("Collector over batched env, N=64", "batched_fps_64"),
-            ("PPO end to end, paper settings (16 envs)", "ppo_fps")]
+            ("PPO end to end, paper settings (16 envs)", "ppo_fps"),
+            ("  same, 2 torch threads while collecting", "ppo_fps_collect_threads_2"),
+            ("  same, 64 envs (not the paper's 16)", "ppo_fps_64_envs")]
     print(f"{'layout':48s} {'frames/s':>10s}")
     for label, key in rows:
         print(f"{label:48s} {res[key]:10.0f}")
