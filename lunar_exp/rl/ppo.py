@@ -124,8 +124,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
         env.close(), eval_env.close()
         return summary
     fpb = int(algo.frames_per_batch)
+    # The policy is feed-forward: it needs no env transforms (no InitTracker).
     collector = Collector(env, actor, frames_per_batch=fpb,
-                          total_frames=math.ceil(remaining / fpb) * fpb, device=device)
+                          total_frames=math.ceil(remaining / fpb) * fpb, device=device,
+                          auto_register_policy_transforms=False)
     tracker = EpisodeTracker(algo.num_envs, term_names)
     recent: list[dict] = []
     bar = tqdm(total=int(algo.total_frames), initial=frames, unit="frame", disable=not progress,
