@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -37,9 +39,9 @@ def test_quiet_state_pays_only_alive_and_contact(cfg):
 
 
 @pytest.mark.parametrize("field,value,term,expected", [
-    # barrier: ((a - limit) / (abort - limit))^2 times the weight
-    ("step_lin_acc", np.array([6.1]), "lin_acc_barrier", -50.0 * 0.25),
-    ("step_ang_acc", np.array([21.0]), "ang_acc_barrier", -5.0 * 0.25),
+    # log barrier: -log(1 - (a - limit) / (abort - limit)) times the weight; halfway: log 2
+    ("step_lin_acc", np.array([6.1]), "lin_acc_barrier", -50.0 * math.log(2.0)),
+    ("step_ang_acc", np.array([21.0]), "ang_acc_barrier", -5.0 * math.log(2.0)),
     ("step_lin_acc", np.array([3.0]), "step_peak_lin_acc", -0.002 * 9.0),
     ("step_ang_acc", np.array([4.0]), "step_peak_ang_acc", -0.001 * 16.0),
     ("peak_lin_growth", np.array([0.5]), "peak_growth_lin", -0.05 * 0.5),
@@ -74,7 +76,16 @@ def test_terminal_peaks_paid_only_at_episode_end(cfg):
 def test_barrier_zero_below_limit_and_saturates_at_abort(cfg):
     fn = paper_terms(cfg)
     assert fn(ctx(step_lin_acc=np.array([1.99])))[1]["lin_acc_barrier"][0] == 0
-    assert fn(ctx(step_lin_acc=np.array([50.0])))[1]["lin_acc_barrier"][0] == pytest.approx(-50.0)
+    just_above = fn(ctx(step_lin_acc=np.array([2.082])))[1]["lin_acc_barrier"][0]
+    assert just_above == pytest.approx(-50.0 * -math.log(1 - 0.01))     # slope 1 at the limit
+    at_abort = fn(ctx(step_lin_acc=np.array([50.0])))[1]["lin_acc_barrier"][0]
+    assert at_abort == pytest.approx(-50.0 * -math.log(1 - 0.99))        # capped
+
+
+def test_quadratic_barrier_variant(cfg):
+    quad = OmegaConf.merge(cfg.reward, {"terms": {"lin_acc_barrier": {"params": {"shape": "quadratic"}}}})
+    _, parts = RewardFunction(quad, 0.02)(ctx(step_lin_acc=np.array([6.1])))
+    assert parts["lin_acc_barrier"][0] == pytest.approx(-50.0 * 0.25)
 
 
 def test_contact_gate_scales_stabilization_terms(cfg):

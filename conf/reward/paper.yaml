@@ -7,8 +7,8 @@
 dt_scaled: false
 terms:
   alive:                {weight: -0.01}
-  lin_acc_barrier:      {weight: -50.0}
-  ang_acc_barrier:      {weight: -5.0}
+  lin_acc_barrier:      {weight: -50.0, params: {shape: log, cap: 0.99}}
+  ang_acc_barrier:      {weight: -5.0, params: {shape: log, cap: 0.99}}
   step_peak_lin_acc:    {weight: -0.002}
   step_peak_ang_acc:    {weight: -0.001}
   peak_growth_lin:      {weight: -0.05}

@@ -49,20 +49,31 @@ def _gate(ctx: StepContext, gated: bool) -> np.ndarray:
     return ctx.contact.mean(-1) if gated else 1.0
 
 
-def _barrier(x, limit, abort):
-    return np.clip((x - limit) / (abort - limit), 0.0, 1.0) ** 2
+BARRIER_SHAPES = ("log", "quadratic")
+
+
+def _barrier(x, limit, abort, shape, cap):
+    """0 below the limit, rising to the abort threshold. With u = (x - limit)/(abort - limit):
+    log: -log(1 - min(u, cap)), the interior-point barrier (slope 1 right at the limit, large
+    near the abort); quadratic: min(u, 1)^2 (flat at the limit)."""
+    u = np.clip((x - limit) / (abort - limit), 0.0, None)
+    if shape == "log":
+        return -np.log1p(-np.minimum(u, cap))
+    if shape == "quadratic":
+        return np.minimum(u, 1.0) ** 2
+    raise ValueError(f"barrier shape {shape!r}: allowed {BARRIER_SHAPES}")
 
 
 def alive(ctx):
     return np.ones_like(ctx.v_n)
 
 
-def lin_acc_barrier(ctx):
-    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort)
+def lin_acc_barrier(ctx, shape: str = "log", cap: float = 0.99):
+    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort, shape, cap)
 
 
-def ang_acc_barrier(ctx):
-    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort)
+def ang_acc_barrier(ctx, shape: str = "log", cap: float = 0.99):
+    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort, shape, cap)
 
 
 def step_peak_lin_acc(ctx):
@@ -169,6 +180,9 @@ class RewardFunction:
                 if p not in allowed:
                     raise ValueError(f"reward.terms.{name}.params.{p}: unknown parameter; "
                                      f"allowed: {allowed}")
+            if params.get("shape", "log") not in BARRIER_SHAPES:
+                raise ValueError(f"reward.terms.{name}.params.shape={params['shape']!r}: "
+                                 f"allowed {list(BARRIER_SHAPES)}")
             weight = float(entry["weight"])
             if name in BONUSES and weight < 0 or name not in BONUSES and weight > 0:
                 kind = "a bonus (>= 0)" if name in BONUSES else "a penalty (<= 0)"
