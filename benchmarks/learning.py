@@ -2,7 +2,7 @@
 
 Trains `python -m lunar_exp.train +experiment=tc3 algo.total_frames=N` (or reads an existing
 run with --run-dir), then scores the best checkpoint and `policy=nominal` on scenario tc3 with
-the same episodes (same seeds), and writes benchmarks/results/learning_tc3.{json,md,png}.
+the same episodes (same seeds), and writes benchmarks/results/NAME.{json,md,png}.
 Usage: python benchmarks/learning.py [--frames 5000000] [--run-dir DIR] [--episodes 64]
 """
 from __future__ import annotations
@@ -52,6 +52,8 @@ def main():
     p.add_argument("--run-dir", type=Path)
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--checkpoint", default="best.pt")
+    p.add_argument("--name", default="learning_tc3", help="stem of the result files")
+    p.add_argument("--note", default="", help="a sentence about the run, put under the title")
     args = p.parse_args()
     run_dir = args.run_dir
     if run_dir is None:
@@ -82,11 +84,11 @@ def main():
     out = {"scenario": "tc3", "episodes": args.episodes, "checkpoint": str(ck.relative_to(ROOT))
            if ck.is_relative_to(ROOT) else str(ck), "training": train_info, "verdict": verdict,
            "nominal": nominal, "learned": learned}
-    (OUT / "learning_tc3.json").write_text(json.dumps(out, indent=2))
-    curve(rows, OUT / "learning_tc3.png")
+    (OUT / f"{args.name}.json").write_text(json.dumps(out, indent=2))
+    curve(rows, OUT / f"{args.name}.png")
     table = markdown(results["checkpoint"], {"nominal posture": nominal, "learned (PPO)": learned})
     wall = train_info["wall_time_s"]
-    md = (f"# Learning benchmark: PPO on test condition 3\n\n"
+    md = (f"# Learning benchmark: PPO on test condition 3\n\n{args.note + chr(10) * 2 if args.note else ''}"
           f"Training: {train_info['frames']} frames, {train_info['iterations']} iterations, "
           f"{'-' if wall is None else f'{wall / 60:.0f} min'} wall, "
           f"{train_info['fps_total'] or 0:.0f} frames/s on this machine (2 CPU cores); "
@@ -94,8 +96,8 @@ def main():
           f"same seeds, deterministic policy, checkpoint `{args.checkpoint}`.\n\n"
           f"Learned beats nominal on episode-peak linear acceleration: "
           f"**{verdict['peak_lin_acc_better']}**; on success rate: **{verdict['success_rate_better']}**.\n\n"
-          f"{table}\n![learning curve](learning_tc3.png)\n")
-    (OUT / "learning_tc3.md").write_text(md)
+          f"{table}\n![learning curve]({args.name}.png)\n")
+    (OUT / f"{args.name}.md").write_text(md)
     print(md)
 
 

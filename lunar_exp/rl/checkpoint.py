@@ -49,7 +49,10 @@ def atomic_save(obj, path: Path) -> None:
             os.unlink(tmp)
 
 
-def save(path, *, cfg, actor, critic, optimizer, frames: int, iteration: int, extra=None):
+def save(path, *, cfg, actor, critic, optimizer, frames: int, iteration: int, extra=None,
+         revision: str | None = None):
+    """revision: the git revision of the code that trained (read when the run started; the
+    tree may have moved on since)."""
     atomic_save({
         "format": FORMAT,
         "actor": actor.state_dict(),
@@ -58,7 +61,7 @@ def save(path, *, cfg, actor, critic, optimizer, frames: int, iteration: int, ex
         "frames": int(frames),
         "iteration": int(iteration),
         "config": OmegaConf.to_container(cfg, resolve=True),
-        "git_revision": git_revision(),
+        "git_revision": revision or git_revision(),
         "observations": dict(OBSERVATIONS),
         "robot_signature": robot_signature(cfg),
         "extra": extra or {},

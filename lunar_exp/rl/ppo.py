@@ -94,6 +94,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     run_dir = Path(run_dir)
     ckpt_dir = run_dir / "checkpoints"
 
+    revision = ckpt_io.git_revision()          # the code this process runs
     start = ckpt_io.load(cfg.resume, cfg) if cfg.resume else None
     eval_rand = scenario_randomization(cfg)
     env = make_env(cfg, algo.num_envs, seed=cfg.seed,
@@ -138,7 +139,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     def save(name, eval_return=None):
         ckpt_io.save(ckpt_dir / name, cfg=cfg, actor=actor, critic=critic, optimizer=optim,
                      frames=frames, iteration=iteration,
-                     extra={"best_eval_return": best, "eval_return": eval_return})
+                     extra={"best_eval_return": best, "eval_return": eval_return},
+                     revision=revision)
 
     stop_reason = "total_frames"
     with _Stop() as stop, _checkpoint_on_crash(save):
