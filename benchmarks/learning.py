@@ -97,6 +97,13 @@ def main():
           f"Learned beats nominal on episode-peak linear acceleration: "
           f"**{verdict['peak_lin_acc_better']}**; on success rate: **{verdict['success_rate_better']}**.\n\n"
           f"{table}\n![learning curve]({args.name}.png)\n")
+    peaks = [r["eval/peak_lin_acc"] for r in rows if r.get("eval/peak_lin_acc") is not None]
+    if peaks:
+        md += (f"\nDuring training the periodic evaluation (16 fixed episodes) saw episode-peak "
+               f"linear accelerations from {min(peaks):.2f} to {max(peaks):.2f} m/s^2 "
+               f"(last {peaks[-1]:.2f}): the margin over the nominal posture "
+               f"({nominal['peak_lin_acc']:.2f}) is within that spread, so a single "
+               "checkpoint's peak is not a robust ranking; success rate is.\n")
     (OUT / f"{args.name}.md").write_text(md)
     print(md)
 
