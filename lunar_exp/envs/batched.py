@@ -82,7 +82,8 @@ class BatchedLandingEnv(LandingEnvBase):
         for k, i in enumerate(rows):
             m = self.models[i]
             ep = E.sample_episode(self.rand, self.cfg.env, self.rngs[i])
-            E.apply_episode(m, self.index, ep, self.cfg.robot, self.cfg.env, self.calibration)
+            E.apply_episode(m, self.index, ep, self.cfg.robot, self.cfg.env.soil.damping_ratio,
+                            self.calibration)
             E.place_robot(m, d, self.index, ep, self.cfg.robot)
             mujoco.mj_getState(m, d, self.state[i], _STATE)
             sens[k] = d.sensordata

@@ -10,6 +10,7 @@ from dm_control.composer.observation import observable
 from dm_env import specs
 
 from lunar_exp.sim import episode as E
+from lunar_exp.sim import names as N
 from lunar_exp.sim.robot import LunarQuadruped
 from lunar_exp.sim.terrain import LunarTerrain
 from lunar_exp.task.landing import OBSERVATIONS, LandingLogic
@@ -47,7 +48,7 @@ class LandingTask(composer.Task):
         return self._task_observables
 
     def action_spec(self, physics):
-        return specs.BoundedArray((12,), np.float64, -1.0, 1.0, name="residual")
+        return specs.BoundedArray((N.N_JOINTS,), np.float64, -1.0, 1.0, name="residual")
 
     def after_compile(self, physics, random_state):
         model = physics.model.ptr
@@ -59,7 +60,8 @@ class LandingTask(composer.Task):
     def initialize_episode(self, physics, random_state):
         model, data = physics.model.ptr, physics.data.ptr
         ep = E.sample_episode(self._rand, self._cfg.env, random_state)
-        E.apply_episode(model, self.index, ep, self._cfg.robot, self._cfg.env, self.calibration)
+        E.apply_episode(model, self.index, ep, self._cfg.robot, self._cfg.env.soil.damping_ratio,
+                        self.calibration)
         E.place_robot(model, data, self.index, ep, self._cfg.robot)
         self.episode = ep
         self._obs = self.logic.reset(np.array([0]), np.array(data.sensordata)[None],

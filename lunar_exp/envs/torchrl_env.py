@@ -13,6 +13,7 @@ from tensordict import TensorDict
 from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from lunar_exp.sim.names import N_JOINTS
 from lunar_exp.task.landing import INFO, OBSERVATIONS
 
 _DTYPES = {"float": torch.float32, "int": torch.int64, "bool": torch.bool}
@@ -29,7 +30,7 @@ class LandingEnvBase(EnvBase):
         obs["info"] = Composite({k: Unbounded(shape=(*b, 1), dtype=_DTYPES[t])
                                  for k, t in INFO.items()}, shape=b)
         self.observation_spec = Composite(obs, shape=b)
-        self.action_spec = Bounded(-1.0, 1.0, shape=(*b, 12), dtype=torch.float32)
+        self.action_spec = Bounded(-1.0, 1.0, shape=(*b, N_JOINTS), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
         self.done_spec = Composite(
             done=Binary(1, shape=(*b, 1), dtype=torch.bool),

@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from lunar_exp.rl.models import OBS_KEYS
+from lunar_exp.sim.names import N_JOINTS
 from lunar_exp.task.landing import OBSERVATIONS
 
 
@@ -39,7 +40,7 @@ def export_actor(actor, path: Path) -> Path:
     # Every op is batch-agnostic, so the trace serves any batch size.
     example = torch.zeros(2, sum(OBSERVATIONS.values()))
     module = torch.jit.trace(DeterministicActor(actor).eval(), example)
-    layout = {"observations": [[k, OBSERVATIONS[k]] for k in OBS_KEYS], "action_size": 12,
+    layout = {"observations": [[k, OBSERVATIONS[k]] for k in OBS_KEYS], "action_size": N_JOINTS,
               "action_bounds": [-1.0, 1.0]}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,7 @@ from tensordict.nn import (AddStateIndependentNormalScale, TensorDictModule,
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
+from lunar_exp.sim.names import N_JOINTS
 from lunar_exp.task.landing import OBSERVATIONS
 
 OBS_KEYS = tuple(OBSERVATIONS)
@@ -69,7 +70,7 @@ class ObsEncoder(nn.Module):
         return self.normalizer(torch.cat(obs, -1))
 
 
-def build_actor_critic(algo_cfg, n_obs: int, n_act: int = 12):
+def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
     """-> (actor, critic, normalizer). The actor is a bounded TanhNormal policy whose mode at
     initialization is ~0: the untrained policy is the nominal posture."""
     norm = ObsNormalizer(n_obs)

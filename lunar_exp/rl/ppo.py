@@ -20,6 +20,7 @@ from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.episodes import EpisodeTracker, first_episodes, summarize
 from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size
+from lunar_exp.sim.names import N_JOINTS
 
 
 def resolve_device(name: str) -> torch.device:
@@ -32,7 +33,7 @@ class NominalPolicy(TensorDictModule):
     """Zero residual: the nominal PD posture alone (the baseline)."""
 
     def __init__(self):
-        super().__init__(lambda x: torch.zeros(*x.shape[:-1], 12, dtype=x.dtype),
+        super().__init__(lambda x: torch.zeros(*x.shape[:-1], N_JOINTS, dtype=x.dtype),
                          in_keys=["joint_pos"], out_keys=["action"])
 
 

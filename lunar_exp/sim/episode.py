@@ -146,8 +146,8 @@ def contact_solref(stiffness_n_per_m, damping_ratio: float, calibration: float) 
     return np.stack([-k, -2.0 * damping_ratio * np.sqrt(k)], -1)
 
 
-def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg, env_cfg,
-                  calibration: float) -> None:
+def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg,
+                  damping_ratio: float, calibration: float) -> None:
     """Write the episode's mass, inertia, terrain pose, protrusions and soil into `model`."""
     m_body = R.body_mass(robot_cfg, ep.total_mass)
     if m_body <= 0:
@@ -166,7 +166,7 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
         model.geom_aabb[gid, 3:] = rock[3]
     model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle)
     k = soil_stiffness(ep.stiffness_modulus, robot_cfg.leg.foot_radius)
-    model.geom_solref[idx.terrain] = contact_solref(k, env_cfg.soil.damping_ratio, calibration)
+    model.geom_solref[idx.terrain] = contact_solref(k, damping_ratio, calibration)
 
 
 def _rot_about(axis_xy_deg: float, angle_deg: float) -> np.ndarray:
@@ -229,7 +229,7 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
                  slope=0.0, slope_azimuth=0.0, protrusion_count=0, friction_angle=45.0,
                  stiffness_modulus=1.0, initial_gap=0.005, attitude_jitter=0.0, jitter_axis=0.0,
                  rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (len(idx.rocks), 1)))
-    apply_episode(model, idx, ep, robot_cfg, _CalibEnv, calibration=1.0)
+    apply_episode(model, idx, ep, robot_cfg, damping_ratio=1.0, calibration=1.0)
     model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
     place_robot(model, data, idx, ep, robot_cfg)
     n = int(seconds / model.opt.timestep)
@@ -248,9 +248,3 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
         raise RuntimeError("contact calibration: the robot did not stand on its feet")
     return float(np.mean(force) / (np.mean(depth) * reference_stiffness))
 
-
-class _CalibEnv:
-    """Soil damping used only while calibrating (stiffness is overwritten there)."""
-
-    class soil:
-        damping_ratio = 1.0

@@ -5,6 +5,7 @@ LEGS = ("fl", "fr", "rl", "rr")
 LEG_SIGNS = {"fl": (1, 1), "fr": (1, -1), "rl": (-1, 1), "rr": (-1, -1)}
 JOINT_KINDS = ("hip_roll", "hip_pitch", "knee_pitch")
 JOINTS = tuple(f"{leg}_{kind}" for leg in LEGS for kind in JOINT_KINDS)
+N_JOINTS = len(JOINTS)          # = the action size
 
 TORSO = "torso"
 TORSO_GEOM = "torso_geom"

@@ -31,8 +31,8 @@ OBSERVATIONS = {
     "velocity_nt": 3,      # v_n, v_t (2 components in the support plane)
     "roll_pitch": 2,       # body roll and pitch relative to the support frame
     "ang_vel": 3,          # body-frame angular velocity
-    "joint_pos": 12,       # q - q_nominal
-    "joint_vel": 12,
+    "joint_pos": N.N_JOINTS,   # q - q_nominal
+    "joint_vel": N.N_JOINTS,
     "foot_contact": 4,     # binary
     "foot_force": 4,       # contact-gated mean normal force over the control step, N
     "peak_acc": 2,         # episode peaks of linear and angular acceleration
@@ -114,7 +114,7 @@ class LandingLogic:
         self.step_count = np.zeros(B, dtype=np.int64)
         self.peak_lin = np.zeros(B)
         self.peak_ang = np.zeros(B)
-        self.prev_action = np.zeros((B, 12))
+        self.prev_action = np.zeros((B, N.N_JOINTS))
         self.stable_steps = np.zeros(B, dtype=np.int64)
         self.touched = np.zeros(B, dtype=bool)
         self.td_speed = np.zeros(B)       # |v_n| at first touchdown
