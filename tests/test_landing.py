@@ -128,3 +128,14 @@ def test_slope_override_tilts_the_terrain(make_cfg):
     assert clear is None
     ts = env.step(np.zeros(12))
     np.testing.assert_allclose(ts.observation["support_dir"], [0, 0, 1], atol=0.02)  # body || slope
+
+
+def test_physics_error_before_first_substep_is_a_physics_failure(make_cfg):
+    from lunar_exp.task.landing import CAUSE as C
+
+    env = make_composer_env(make_cfg(*TC1), seed=0)
+    env.reset()
+    task = env.task
+    task.before_step(env.physics, np.zeros(12), None)     # then no substep ran at all
+    task.after_step(env.physics, None)
+    assert task.result.terminated[0] and task.result.info["cause"][0] == C["physics"]

@@ -78,11 +78,11 @@ class LandingTask(composer.Task):
         self._substep_sensors.append(np.array(physics.data.sensordata))
 
     def after_step(self, physics, random_state):
-        sd = np.stack(self._substep_sensors)
-        if len(sd) < self._substeps:  # a PhysicsError cut the step short: report it as NaN
-            pad = np.full((self._substeps - len(sd), sd.shape[-1]) if len(sd) else
-                          (self._substeps, physics.model.nsensordata), np.nan)
-            sd = np.concatenate([sd.reshape(-1, pad.shape[-1]), pad])
+        # A PhysicsError may cut the step short (even before its first substep): the missing
+        # substeps read NaN, which the MDP reports as cause "physics".
+        sd = np.full((self._substeps, physics.model.nsensordata), np.nan)
+        if self._substep_sensors:
+            sd[:len(self._substep_sensors)] = self._substep_sensors
         self.last_substep_sensors = sd          # (substeps, nsensordata), for analysis
         self.result = self.logic.step(self._action, sd[None])
         self._obs = self.result.obs
