@@ -9,12 +9,12 @@ import torch
 
 from lunar_exp.task.landing import CAUSES
 
-# Running statistics over the steps of an episode: name -> (info key, reduction).
+# Running statistics over the steps of an episode: name -> (info key, reduction, start value).
 _RUNNING = {
-    "min_base_height": ("base_height", np.minimum),
-    "max_ang_vel": ("ang_vel_norm", np.maximum),
-    "max_abs_roll": ("roll", None),
-    "max_abs_pitch": ("pitch", None),
+    "min_base_height": ("base_height", np.minimum, np.inf),
+    "max_ang_vel": ("ang_vel_norm", np.maximum, 0.0),
+    "max_abs_roll": ("roll", lambda m, x: np.maximum(m, np.abs(x)), 0.0),
+    "max_abs_pitch": ("pitch", lambda m, x: np.maximum(m, np.abs(x)), 0.0),
 }
 # Taken from the episode's last step (the info already holds episode extremes).
 _FINAL = ("peak_lin_acc", "peak_ang_acc", "min_clearance", "compression")
@@ -24,27 +24,25 @@ class EpisodeTracker:
     def __init__(self, num_envs: int, term_names):
         self.N = num_envs
         self.term_names = list(term_names)
-        self._clear(np.ones(num_envs, dtype=bool))
+        self.ret = np.zeros(num_envs)
+        self.length = np.zeros(num_envs, dtype=np.int64)
+        self.sum_lin = np.zeros(num_envs)
+        self.sum_ang = np.zeros(num_envs)
+        self.terms = {k: np.zeros(num_envs) for k in self.term_names}
+        self.run = {k: np.full(num_envs, start) for k, (_, _, start) in _RUNNING.items()}
 
     def _clear(self, rows):
-        if not hasattr(self, "ret"):
-            self.ret = np.zeros(self.N)
-            self.length = np.zeros(self.N, dtype=np.int64)
-            self.sum_lin = np.zeros(self.N)
-            self.sum_ang = np.zeros(self.N)
-            self.terms = {k: np.zeros(self.N) for k in self.term_names}
-            self.run = {k: np.zeros(self.N) for k in _RUNNING}
-        self.ret[rows] = 0
-        self.length[rows] = 0
-        self.sum_lin[rows] = 0
-        self.sum_ang[rows] = 0
-        for v in self.terms.values():
+        for v in (self.ret, self.length, self.sum_lin, self.sum_ang, *self.terms.values()):
             v[rows] = 0
-        for k, v in self.run.items():
-            v[rows] = np.inf if k.startswith("min") else 0.0
+        for k, (_, _, start) in _RUNNING.items():
+            self.run[k][rows] = start
 
     def update(self, td) -> list[dict]:
         """td: [N, T] or [T] (a single env) with the usual ("next", ...) entries."""
+        return [ep for _, ep in self.update_indexed(td)]
+
+    def update_indexed(self, td) -> list[tuple[int, dict]]:
+        """Like update, each finished episode with the index of its env."""
         if td.batch_dims == 1:
             td = td.unsqueeze(0)
         nxt = td.get("next")
@@ -65,9 +63,8 @@ class EpisodeTracker:
             self.sum_ang += info["step_ang_acc"][:, t]
             for k in self.term_names:
                 self.terms[k] += terms[k][:, t]
-            for name, (key, op) in _RUNNING.items():
-                x = info[key][:, t]
-                self.run[name] = op(self.run[name], x) if op else np.maximum(self.run[name], np.abs(x))
+            for name, (key, op, _) in _RUNNING.items():
+                self.run[name] = op(self.run[name], info[key][:, t])
             for i in np.flatnonzero(done[:, t]):
                 ep = {"return": float(self.ret[i]), "length": int(self.length[i]),
                       "success": bool(info["success"][i, t]),
@@ -77,7 +74,7 @@ class EpisodeTracker:
                 ep.update({k: float(info[k][i, t]) for k in _FINAL})
                 ep.update({k: float(v[i]) for k, v in self.run.items()})
                 ep.update({f"terms/{k}": float(v[i]) for k, v in self.terms.items()})
-                finished.append(ep)
+                finished.append((int(i), ep))
             self._clear(done[:, t])
         return finished
 
@@ -99,15 +96,9 @@ def summarize(episodes: list[dict]) -> dict:
 
 def first_episodes(td, num_envs: int, term_names) -> list[dict]:
     """The first finished episode of each env in an evaluation rollout [N, T]."""
-    tracker = EpisodeTracker(num_envs, term_names)
-    if td.batch_dims == 1:
-        td = td.unsqueeze(0)
     seen, out = set(), []
-    for t in range(td.shape[1]):
-        eps = tracker.update(td[:, t:t + 1])
-        done = td.get(("next", "done"))[:, t].reshape(-1).cpu().numpy()
-        for i, ep in zip(np.flatnonzero(done), eps):
-            if i not in seen:
-                seen.add(i)
-                out.append(ep)
+    for i, ep in EpisodeTracker(num_envs, term_names).update_indexed(td):
+        if i not in seen:
+            seen.add(i)
+            out.append(ep)
     return out
