@@ -44,6 +44,16 @@ def _pair(cfg_node, key: str):
     return lo, hi
 
 
+# Physical bounds of randomization targets: name -> (low, low is exclusive, exclusive high).
+TARGET_BOUNDS = {
+    "total_mass": (0, True, None), "inertia_scale": (0, True, None),
+    "vertical_velocity": (0, False, None), "horizontal_velocity": (0, False, None),
+    "slope": (-90, True, 90), "protrusion_count": (0, False, None),
+    "friction_angle": (0, True, 90), "stiffness_modulus": (0, True, None),
+    "initial_gap": (0, True, None), "attitude_jitter": (0, False, 90),
+}
+
+
 def validate_randomization(rand, where: str = "randomization"):
     for name in rand:
         if name not in E.TARGETS:
@@ -62,19 +72,11 @@ def validate_randomization(rand, where: str = "randomization"):
             if "range" not in spec:
                 raise ConfigError(f"{where}.{name}.range: missing for distribution {kind}")
             lo, hi = _pair(spec.range, f"{where}.{name}.range")
-        limits = {"total_mass": (0, None), "inertia_scale": (0, None),
-                  "vertical_velocity": (0, None), "horizontal_velocity": (0, None),
-                  "slope": (-90, 90), "protrusion_count": (0, None),
-                  "friction_angle": (0, 90), "stiffness_modulus": (0, None),
-                  "initial_gap": (0, None), "attitude_jitter": (0, 90)}
-        if name in limits:
-            a, b = limits[name]
-            open_lo = name in ("total_mass", "inertia_scale", "stiffness_modulus", "initial_gap",
-                               "slope", "friction_angle")
-            if (a is not None and (lo <= a if open_lo else lo < a)) or (b is not None and hi >= b):
+        if name in TARGET_BOUNDS:
+            a, open_lo, b = TARGET_BOUNDS[name]
+            if (lo <= a if open_lo else lo < a) or (b is not None and hi >= b):
                 raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
-
 
 def validate(cfg) -> None:
     """Raise ConfigError on the first problem found."""
