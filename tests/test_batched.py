@@ -62,3 +62,22 @@ def test_divergence_ends_episode_as_physics_failure(cfg):
     assert out["info", "cause"][0].item() == CAUSE["physics"]
     assert out["terminated"][0].item() and not out["terminated"][1].item()
     assert torch.isfinite(out["clearance"]).all()
+
+
+def test_auto_reset_keeps_the_terminal_observation(make_cfg):
+    # A reset after `done` must not write the new episode's observation into the step's
+    # ("next", ...) tensors, which share memory with the env's arrays.
+    from tensordict.nn import TensorDictModule
+    from torchrl.collectors import Collector
+
+    env = BatchedLandingEnv(make_cfg("env.episode_steps=5"), 2, seed=0)
+    zeros = TensorDictModule(lambda x: torch.zeros(x.shape[0], 12), in_keys=["joint_pos"],
+                             out_keys=["action"])
+    batch = next(iter(Collector(env, zeros, frames_per_batch=20, total_frames=20,
+                                auto_register_policy_transforms=False)))
+    done = batch["next", "done"][0, :, 0]
+    t = int(torch.nonzero(done)[0])                          # step 5 truncates
+    terminal, restart = batch["next", "joint_pos"][0, t], batch["joint_pos"][0, t + 1]
+    assert torch.equal(restart, torch.zeros(12))             # a new episode starts at nominal
+    assert terminal.abs().max() > 1e-3                       # the legs had moved by step 5
+    torch.testing.assert_close(terminal, batch["next", "joint_pos"][0, t - 1], atol=0.05, rtol=0)

@@ -18,7 +18,7 @@ from tensordict import TensorDict
 
 from lunar_exp.envs.torchrl_env import LandingEnvBase
 from lunar_exp.sim import episode as E
-from lunar_exp.task.landing import LandingLogic
+from lunar_exp.task.landing import LandingLogic, StepResult
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -63,13 +63,10 @@ class BatchedLandingEnv(LandingEnvBase):
         mask = None if tensordict is None else tensordict.get("_reset", None)
         rows = np.arange(self.N) if mask is None else \
             np.flatnonzero(mask.reshape(self.N).cpu().numpy())
-        if len(rows):
-            obs = self._reset_rows(rows)
-            if self._obs is None:
-                self._obs = obs
-            else:
-                for k, v in obs.items():
-                    self._obs[k][rows] = v
+        if self._obs is None:
+            self._obs = self._reset_rows(np.arange(self.N))
+        else:
+            self.reset_rows(rows)
         out = self._pack(self._obs)
         z = torch.zeros(self.N, 1, dtype=torch.bool)
         out.update(done=z, terminated=z.clone(), truncated=z.clone())
@@ -94,8 +91,19 @@ class BatchedLandingEnv(LandingEnvBase):
         return self.logic.reset(rows, sens, np.stack(tilts), np.stack(rocks))
 
     def _step(self, tensordict):
-        action = tensordict["action"].detach().cpu().numpy().astype(np.float64)
-        targets = self.logic.joint_targets(action)
+        r = self.advance(tensordict["action"].detach().cpu().numpy())
+        out = self._pack(r.obs, r.terms, r.info)
+        term = torch.as_tensor(r.terminated)[:, None]
+        trunc = torch.as_tensor(r.truncated)[:, None]
+        out.update(reward=torch.as_tensor(r.reward, dtype=torch.float32)[:, None],
+                   done=term | trunc, terminated=term, truncated=trunc)
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    # ---- numpy core (the TorchRL methods above and lunar_exp.rl.collect use it) ----------
+    def advance(self, action: np.ndarray) -> StepResult:
+        """One control step of every env: action (N, 12) in [-1, 1] -> the MDP's StepResult.
+        Finished envs are not reset here (see reset_rows)."""
+        targets = self.logic.joint_targets(np.asarray(action, dtype=np.float64))
         self.ctrl[:, 0, self.index.actuators] = E.motor_targets(targets, self.index)
         control = np.repeat(self.ctrl, self.substeps, axis=1)   # targets held for the step
         state, sens = self._out_state, self._out_sens
@@ -108,15 +116,21 @@ class BatchedLandingEnv(LandingEnvBase):
         if diverged.any():
             sens = sens.copy()
             sens[diverged] = np.nan
-        self.state = state[:, -1].copy()
+        self.state[:] = state[:, -1]
         r = self.logic.step(action, sens)
         self._obs = r.obs
-        out = self._pack(r.obs, r.terms, r.info)
-        term = torch.as_tensor(r.terminated)[:, None]
-        trunc = torch.as_tensor(r.truncated)[:, None]
-        out.update(reward=torch.as_tensor(r.reward, dtype=torch.float32)[:, None],
-                   done=term | trunc, terminated=term, truncated=trunc)
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+        return r
+
+    def reset_rows(self, rows: np.ndarray) -> dict:
+        """Start new episodes in `rows`; returns the whole batch's current observations."""
+        if len(rows):
+            obs = self._reset_rows(rows)
+            # A fresh dict of fresh arrays: the last step's arrays were handed out (as tensors
+            # sharing their memory) and hold the terminal observations.
+            self._obs = {k: v.copy() for k, v in self._obs.items()}
+            for k, v in obs.items():
+                self._obs[k][rows] = v
+        return self._obs
 
     def close(self, *, raise_if_closed: bool = True):
         if getattr(self, "_runner", None) is not None:
