@@ -64,7 +64,7 @@ class BatchedLandingEnv(LandingEnvBase):
         rows = np.arange(self.N) if mask is None else \
             np.flatnonzero(mask.reshape(self.N).cpu().numpy())
         if self._obs is None:
-            self._obs = self._reset_rows(np.arange(self.N))
+            self.reset_all()
         else:
             self.reset_rows(rows)
         out = self._pack(self._obs)
@@ -120,6 +120,11 @@ class BatchedLandingEnv(LandingEnvBase):
         r = self.logic.step(action, sens)
         self._obs = r.obs
         return r
+
+    def reset_all(self) -> dict:
+        """Start new episodes in every env; returns their observations."""
+        self._obs = self._reset_rows(np.arange(self.N))
+        return self._obs
 
     def reset_rows(self, rows: np.ndarray) -> dict:
         """Start new episodes in `rows`; returns the whole batch's current observations."""

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import torch
-from tensordict.nn import (AddStateIndependentNormalScale, TensorDictModule,
+from tensordict.nn import (AddStateIndependentNormalScale, InteractionType, TensorDictModule,
                            TensorDictSequential)
+from tensordict.nn.probabilistic import interaction_type
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
@@ -94,3 +95,45 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
                     activation_class=act)
     critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
     return actor, critic, norm
+
+
+class _SampleHead(nn.Module):
+    """The actor's forward in one module: observations -> loc, scale, action, log-prob.
+
+    Same parameters (shared, not copied) and the same TanhNormal on [-1, 1] as the
+    ProbabilisticActor, written out: torchrl's distribution object and the module chain's
+    TensorDict plumbing cost ~0.7 ms of the ~1 ms actor call at 16 envs."""
+
+    _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+    def __init__(self, actor: ProbabilisticActor):
+        super().__init__()
+        seq, prob = actor.module[0], actor.module[1]
+        kw = dict(prob.distribution_kwargs)
+        if prob.distribution_class is not TanhNormal or kw.get("tanh_loc", False) or \
+                (kw.get("low", -1.0), kw.get("high", 1.0)) != (-1.0, 1.0):
+            raise ValueError("sampling policy: the actor must be a TanhNormal on [-1, 1]")
+        self.encode, self.loc_scale = seq[0].module, seq[1].module
+        self.default = prob.default_interaction_type
+
+    def forward(self, *obs: torch.Tensor):
+        loc, scale = self.loc_scale(self.encode(*obs))
+        mode = interaction_type() or self.default
+        if mode is InteractionType.RANDOM:
+            x = loc + scale * torch.randn_like(loc)       # pre-tanh sample
+        elif mode is InteractionType.DETERMINISTIC:
+            x = loc                                        # TanhNormal's deterministic sample
+        else:
+            raise NotImplementedError(f"sampling policy: interaction type {mode} is not supported")
+        # log N(x; loc, scale) - log|d tanh/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x))
+        log_normal = -0.5 * ((x - loc) / scale) ** 2 - scale.log() - self._HALF_LOG_2PI
+        log_jac = 2.0 * (math.log(2.0) - x - nn.functional.softplus(-2.0 * x))
+        return loc, scale, torch.tanh(x), (log_normal - log_jac).sum(-1)
+
+
+def sampling_policy(actor: ProbabilisticActor) -> TensorDictModule:
+    """The actor as one TensorDictModule for collection: writes the keys the actor writes
+    (loc, scale, action and its log-prob), which is what ClipPPOLoss reads back."""
+    log_prob_key = actor.module[1].log_prob_key
+    return TensorDictModule(_SampleHead(actor), in_keys=list(OBS_KEYS),
+                            out_keys=["loc", "scale", "action", log_prob_key])

@@ -17,6 +17,7 @@ class SensorLayout:
 
     def __init__(self, model: mujoco.MjModel, prefix: str):
         self.slices = {}
+        self._index = {}          # names -> flat sensordata indices, built on first use
         for i in range(model.nsensor):
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, i) or ""
             if name.startswith(prefix):
@@ -28,9 +29,14 @@ class SensorLayout:
         return data[..., self.slices[name]]
 
     def stack(self, data: np.ndarray, names) -> np.ndarray:
-        """(..., len(names), dim) for sensors of equal dim; scalars come out (..., len(names))."""
-        out = np.stack([data[..., self.slices[n]] for n in names], -2)
-        return out[..., 0] if out.shape[-1] == 1 else out
+        """(..., len(names), dim) for sensors of equal dim; scalars come out (..., len(names)).
+        One gather with cached indices: this runs for every group on every step."""
+        names = tuple(names)
+        idx = self._index.get(names)
+        if idx is None:
+            idx = np.stack([np.arange(self.slices[n].start, self.slices[n].stop) for n in names])
+            idx = self._index[names] = idx[:, 0] if idx.shape[1] == 1 else idx
+        return data[..., idx]
 
 
 @dataclass
@@ -52,6 +58,16 @@ class Signals:
     finite: np.ndarray         # (B,) every sensor reading finite
 
 
+# Sensor groups read every step (tuples: the layout caches their indices).
+_FOOT_TOUCH = tuple(N.s_foot_touch(l) for l in N.LEGS)
+_TORQUE = tuple(N.s_torque(j) for j in N.JOINTS)
+_JOINT_POS = tuple(N.s_jointpos(j) for j in N.JOINTS)
+_JOINT_VEL = tuple(N.s_jointvel(j) for j in N.JOINTS)
+_FOOT_POS = tuple(N.s_foot_pos(l) for l in N.LEGS)
+_FOOT_FORCE = tuple(N.s_foot_force(l) for l in N.LEGS)
+_FOOT_TORQUE = tuple(N.s_foot_torque(l) for l in N.LEGS)
+
+
 def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
     """sd: (B, S, nsensordata)."""
     finite = np.isfinite(sd).all(axis=(1, 2))
@@ -61,17 +77,17 @@ def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
     return Signals(
         lin_acc=np.linalg.norm(layout.get(sd, N.S_LINACC) - g_up, axis=-1),
         ang_acc=np.linalg.norm(layout.get(sd, N.S_ANGACC), axis=-1),
-        foot_force=layout.stack(sd, [N.s_foot_touch(l) for l in N.LEGS]),
-        torque=layout.stack(sd, [N.s_torque(j) for j in N.JOINTS]),
+        foot_force=layout.stack(sd, _FOOT_TOUCH),
+        torque=layout.stack(sd, _TORQUE),
         torso_touch=layout.get(sd, N.S_TORSO_TOUCH)[..., 0],
         pos=layout.get(last, N.S_POS),
         quat=layout.get(last, N.S_QUAT),
         lin_vel=layout.get(last, N.S_LINVEL),
         ang_vel=layout.get(last, N.S_ANGVEL),
-        joint_pos=layout.stack(last, [N.s_jointpos(j) for j in N.JOINTS]),
-        joint_vel=layout.stack(last, [N.s_jointvel(j) for j in N.JOINTS]),
-        foot_pos=layout.stack(last, [N.s_foot_pos(l) for l in N.LEGS]),
-        foot_wrench=np.concatenate([layout.stack(last, [N.s_foot_force(l) for l in N.LEGS]),
-                                    layout.stack(last, [N.s_foot_torque(l) for l in N.LEGS])], -1),
+        joint_pos=layout.stack(last, _JOINT_POS),
+        joint_vel=layout.stack(last, _JOINT_VEL),
+        foot_pos=layout.stack(last, _FOOT_POS),
+        foot_wrench=np.concatenate([layout.stack(last, _FOOT_FORCE),
+                                    layout.stack(last, _FOOT_TORQUE)], -1),
         finite=finite,
     )

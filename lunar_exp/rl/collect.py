@@ -1,0 +1,120 @@
+"""Fixed-length rollouts of the batched env written straight into preallocated tensors.
+
+torchrl's `Collector` builds, copies and reshapes a TensorDict of ~110 entries on every control
+step; with the paper's 16 envs that plumbing costs more than the physics. `BatchedCollector`
+steps the env's numpy core (`BatchedLandingEnv.advance` / `reset_rows`) and calls the policy's
+module on plain tensors, and yields batches with the entries and layout the `Collector` yields
+(root observations and policy outputs, ("next", ...) observations, reward, done flags, terms
+and info, ("collector", "traj_ids"); shape [num_envs, T]), so PPO, GAE and the episode tracker
+take either. tests/test_collect.py checks the two give the same batches.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from lunar_exp.envs.batched import BatchedLandingEnv
+from lunar_exp.task.landing import INFO, OBSERVATIONS
+
+
+_NP_DTYPES = {"float": np.float32, "int": np.int64, "bool": bool}
+
+
+class BatchedCollector:
+    """Iterates over [num_envs, frames_per_batch / num_envs] batches until total_frames.
+
+    policy: a TensorDictModule whose module maps the observations (its in_keys, in order) to
+    its out_keys, e.g. `lunar_exp.rl.models.sampling_policy(actor)`. Parameters are shared,
+    so `update_policy_weights_` has nothing to do."""
+
+    def __init__(self, env: BatchedLandingEnv, policy, frames_per_batch: int, total_frames: int,
+                 exploration_type: ExplorationType = ExplorationType.RANDOM):
+        n = env.batch_size[0]
+        if frames_per_batch % n:
+            raise ValueError(f"frames_per_batch={frames_per_batch} is not a multiple of "
+                             f"num_envs={n}")
+        self.env, self.policy = env, policy
+        self.N, self.T = n, frames_per_batch // n
+        self.total_frames = total_frames
+        self.exploration_type = exploration_type
+        self.in_keys = [k for k in policy.in_keys]
+        self.out_keys = [k for k in policy.out_keys]
+        unknown = [k for k in self.in_keys if k not in OBSERVATIONS]
+        if unknown:
+            raise ValueError(f"policy in_keys {unknown} are not observations of the env")
+        self.term_names = list(env.logic.reward_fn.terms)
+        self._obs = None
+        self._traj = np.arange(n)
+
+    def update_policy_weights_(self):
+        pass
+
+    def shutdown(self):
+        self.env.close(raise_if_closed=False)
+
+    def __iter__(self):
+        frames = 0
+        if self._obs is None:
+            self._obs = self.env.reset_all()
+        while frames < self.total_frames:
+            with torch.no_grad(), set_exploration_type(self.exploration_type):
+                batch = self._rollout()
+            frames += batch.numel()
+            yield batch
+
+    def _buffers(self):
+        """numpy arrays [N, T, ...] (cheap per-step writes; wrapped as tensors without a copy)."""
+        N, T = self.N, self.T
+
+        def f(*shape, dtype=np.float32):
+            return np.empty((N, T, *shape), dtype=dtype)
+
+        obs = {k: f(n) for k, n in OBSERVATIONS.items()}
+        nxt = {k: f(n) for k, n in OBSERVATIONS.items()}
+        nxt.update(reward=f(1), terminated=f(1, dtype=bool), truncated=f(1, dtype=bool))
+        terms = {k: f(1) for k in self.term_names}
+        info = {k: f(1, dtype=_NP_DTYPES[d]) for k, d in INFO.items()}
+        return obs, nxt, terms, info
+
+    def _rollout(self) -> TensorDict:
+        env, N, T = self.env, self.N, self.T
+        obs_buf, nxt, terms, info = self._buffers()
+        outs, traj = None, np.empty((N, T), dtype=np.int64)
+        module = self.policy.module
+        for t in range(T):
+            for k in OBSERVATIONS:
+                obs_buf[k][:, t] = self._obs[k]
+            result = module(*(torch.from_numpy(self._obs[k]) for k in self.in_keys))
+            result = result if isinstance(result, tuple) else (result,)
+            if outs is None:
+                outs = {k: torch.empty(N, T, *v.shape[1:], dtype=v.dtype)
+                        for k, v in zip(self.out_keys, result)}
+            for k, v in zip(self.out_keys, result):
+                outs[k][:, t] = v
+            traj[:, t] = self._traj
+            r = env.advance(outs["action"][:, t].numpy())
+            for k in OBSERVATIONS:
+                nxt[k][:, t] = r.obs[k]
+            nxt["reward"][:, t, 0] = r.reward
+            nxt["terminated"][:, t, 0] = r.terminated
+            nxt["truncated"][:, t, 0] = r.truncated
+            for k in self.term_names:
+                terms[k][:, t, 0] = r.terms[k]
+            for k in INFO:
+                info[k][:, t, 0] = r.info[k]
+            done = np.flatnonzero(r.terminated | r.truncated)
+            self._obs = env.reset_rows(done)
+            if len(done):                      # numbered as the Collector numbers them
+                start = int(self._traj.max()) + 1
+                self._traj[done] = np.arange(start, start + len(done))
+        tensors = {k: torch.from_numpy(v) for k, v in nxt.items()}
+        tensors["done"] = tensors["terminated"] | tensors["truncated"]
+        tensors["terms"] = {k: torch.from_numpy(v) for k, v in terms.items()}
+        tensors["info"] = {k: torch.from_numpy(v) for k, v in info.items()}
+        false = torch.zeros(N, T, 1, dtype=torch.bool)
+        root = {**{k: torch.from_numpy(v) for k, v in obs_buf.items()}, **outs,
+                "done": false, "terminated": false.clone(), "truncated": false.clone(),
+                "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}
+        return TensorDict(root, batch_size=[N, T])

@@ -1,0 +1,93 @@
+"""The fast collection path against torchrl's: the sampling policy against the actor, the
+BatchedCollector against the Collector."""
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from lunar_exp.envs.batched import BatchedLandingEnv
+from lunar_exp.rl.collect import BatchedCollector
+from lunar_exp.rl.models import build_actor_critic, obs_size, sampling_policy
+from lunar_exp.task.landing import OBSERVATIONS
+
+
+@pytest.fixture
+def actor(cfg):
+    torch.manual_seed(0)
+    actor, _, norm = build_actor_critic(cfg.algo, obs_size())
+    norm.update(torch.randn(64, obs_size()) * 3 + 1)      # a non-trivial normalization
+    with torch.no_grad():                                # and a mean away from zero
+        for p in actor.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    return actor
+
+
+def _obs(n=32):
+    g = torch.Generator().manual_seed(1)
+    return TensorDict({k: torch.randn(n, d, generator=g) for k, d in OBSERVATIONS.items()}, [n])
+
+
+def test_sampling_policy_draws_what_the_actor_draws(actor):
+    fast = sampling_policy(actor)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        torch.manual_seed(5)
+        ref = actor(_obs())
+        torch.manual_seed(5)
+        out = fast(_obs())
+        for k in ("loc", "scale", "action"):
+            torch.testing.assert_close(out[k], ref[k], rtol=0, atol=0)
+        assert ref["action"].std() > 0.05                # really sampled, not the mean
+        # Its log-prob is what the loss recomputes from the actor's distribution.
+        torch.testing.assert_close(out["action_log_prob"], ref["action_log_prob"],
+                                   rtol=0, atol=1e-5)
+        dist = actor.get_dist(out.clone())
+        torch.testing.assert_close(out["action_log_prob"], dist.log_prob(out["action"]),
+                                   rtol=0, atol=1e-5)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        torch.testing.assert_close(fast(_obs())["action"], actor(_obs())["action"], rtol=0, atol=0)
+
+
+def test_sampling_policy_shares_the_actor_parameters(actor):
+    fast = sampling_policy(actor)
+    with torch.no_grad():
+        before = fast(_obs())["loc"]
+        for p in actor.parameters():
+            p.mul_(1.5)
+        assert not torch.equal(fast(_obs())["loc"], before)
+
+
+def _collect(make, cfg, n=3, steps=12, batches=2):
+    env = BatchedLandingEnv(cfg, n, seed=4)
+    torch.manual_seed(9)
+    col = make(env, n * steps, n * steps * batches)
+    out = [b.clone() for b in col]
+    col.shutdown()
+    return out
+
+
+def test_batched_collector_yields_the_collector_batches(make_cfg, actor):
+    cfg = make_cfg("env.episode_steps=7")                 # resets inside and across batches
+    policy = sampling_policy(actor)
+    ref = _collect(lambda e, f, t: Collector(e, policy, frames_per_batch=f, total_frames=t,
+                                             auto_register_policy_transforms=False), cfg)
+    fast = _collect(lambda e, f, t: BatchedCollector(e, policy, f, t), cfg)
+    assert len(fast) == len(ref) == 2
+    for b_ref, b_fast in zip(ref, fast):
+        assert b_fast.batch_size == b_ref.batch_size
+        keys = set(b_fast.keys(True, True))
+        # The Collector also carries terms and info over to the root; nothing else differs.
+        extra = {k for k in set(b_ref.keys(True, True)) - keys if k[0] not in ("terms", "info")}
+        assert not extra and keys <= set(b_ref.keys(True, True))
+        for k in keys:
+            assert b_fast[k].dtype == b_ref[k].dtype, k
+            torch.testing.assert_close(b_fast[k], b_ref[k], rtol=0, atol=1e-6, msg=str(k))
+    assert ref[0]["next", "done"].any() and ref[1]["next", "done"].any()
+    assert ref[1]["collector", "traj_ids"].max() > 3     # new trajectories were numbered
+
+
+def test_batched_collector_rejects_a_ragged_batch(cfg, actor):
+    env = BatchedLandingEnv(cfg, 3, seed=0)
+    with pytest.raises(ValueError, match="frames_per_batch=10 is not a multiple of num_envs=3"):
+        BatchedCollector(env, sampling_policy(actor), 10, 10)
+    env.close()
