@@ -15,7 +15,8 @@ threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
 train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
 eval:
-  every: 10                   # iterations between evaluations (0: only at the end)
+  every: 50                   # iterations between evaluations (0: only at the end); one costs
+                              # about as much as 3 iterations (16 episodes of up to 400 steps)
   episodes: 16
 checkpoint:
   every: 25                   # iterations between periodic checkpoints

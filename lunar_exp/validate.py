@@ -78,6 +78,9 @@ def validate_randomization(rand, where: str = "randomization"):
                 raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
 
+COLLECTORS = ("auto", "batched", "torchrl")
+
+
 def validate(cfg) -> None:
     """Raise ConfigError on the first problem found."""
     env, rob, task = cfg.env, cfg.robot, cfg.task
@@ -162,6 +165,11 @@ def validate(cfg) -> None:
         if a.frames_per_batch % a.num_envs:
             raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: not a multiple of "
                               f"algo.num_envs={a.num_envs}")
+        if a.collector not in COLLECTORS:
+            raise ConfigError(f"algo.collector={a.collector!r}: allowed {list(COLLECTORS)}")
+        if a.collector == "batched" and env.backend != "batched":
+            raise ConfigError(f"algo.collector=batched: needs env.backend=batched, not "
+                              f"{env.backend!r} (use algo.collector=auto or torchrl)")
         for k in ("gamma", "gae_lambda"):
             _num(cfg, f"algo.{k}", lo=0, hi=1)
         for k in ("lr", "clip_epsilon", "init_std", "max_grad_norm", "target_kl", "reward_scale"):

@@ -91,3 +91,41 @@ def test_batched_collector_rejects_a_ragged_batch(cfg, actor):
     with pytest.raises(ValueError, match="frames_per_batch=10 is not a multiple of num_envs=3"):
         BatchedCollector(env, sampling_policy(actor), 10, 10)
     env.close()
+
+
+def test_ppo_learns_the_same_with_either_collector(tmp_path):
+    from lunar_exp.config import compose
+    from lunar_exp.rl.logger import RunLogger
+    from lunar_exp.rl.ppo import train
+
+    rows = {}
+    for kind in ("batched", "torchrl"):
+        cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "eval.every=0",
+                       "checkpoint.every=0", "algo.total_frames=512", "eval.episodes=2",
+                       f"algo.collector={kind}"])
+        log = RunLogger(cfg, tmp_path / kind)
+        rows[kind] = train(cfg, tmp_path / kind, log, progress=False)
+        log.close()
+    for k in ("loss/objective", "loss/critic", "loss/approx_kl", "eval/return"):
+        assert rows["batched"][k] == pytest.approx(rows["torchrl"][k], rel=1e-4, abs=1e-7), k
+
+
+def test_evaluate_rollout_scores_the_episodes_env_rollout_scores(make_cfg, actor):
+    from lunar_exp.rl.collect import evaluate_rollout
+    from lunar_exp.rl.episodes import first_episodes
+
+    cfg = make_cfg("env.episode_steps=9")
+    env = BatchedLandingEnv(cfg, 3, seed=2)
+    terms = list(env.observation_spec["terms"].keys())
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        ref = env.rollout(20, actor, break_when_any_done=False, auto_reset=True)
+    env.set_seed(2)
+    fast = evaluate_rollout(env, sampling_policy(actor), 20)
+    assert fast.shape == (3, 9)                          # stopped once every env had finished
+    want, got = first_episodes(ref, 3, terms), first_episodes(fast, 3, terms)
+    assert len(got) == 3 and [e["length"] for e in got] == [9, 9, 9]
+    for a, b in zip(want, got):
+        assert a.keys() == b.keys()
+        assert b["cause"] == a["cause"]
+        for k in a.keys() - {"cause"}:
+            assert b[k] == pytest.approx(a[k], rel=1e-5, abs=1e-6), k

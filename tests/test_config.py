@@ -83,9 +83,16 @@ BAD = [
     ("algo.minibatch_size=4096", "algo.minibatch_size"),
     ("algo.gamma=1.5", "algo.gamma"),
     ("algo.num_envs=0", "algo.num_envs"),
+    ("algo.collector=fast", "algo.collector"),
     ("resume=/no/such/file.pt", "resume=/no/such/file.pt"),
     ("wandb.mode=cloud", "wandb.mode"),
 ]
+
+
+def test_fast_collector_refused_on_the_composer_backend():
+    with pytest.raises(ConfigError, match="algo.collector=batched: needs env.backend=batched"):
+        validate(compose(["env.backend=composer", "algo.collector=batched"]))
+    validate(compose(["env.backend=composer"]))            # auto picks torchrl's Collector
 
 
 @pytest.mark.parametrize("override,needle", BAD, ids=[b[0] for b in BAD])

@@ -20,3 +20,7 @@ init_std: 0.1               # initial action std: small, so exploring stays near
 reward_scale: 0.01          # PPO learns from reward x this (returns of order 1); logs are unscaled
 normalize_advantage: true
 collect_threads: 1          # torch threads while collecting (the update uses the top-level threads)
+collector: auto             # auto: the fast BatchedCollector on env.backend=batched, torchrl's
+                            # Collector otherwise | batched | torchrl (same batches, slower)
+recompute_advantage: false  # false: GAE once per batch (as SB3, CleanRL); true: before every
+                            # epoch with the critic of that epoch (torchrl's PPO examples)

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from lunar_exp.config import plain
 from lunar_exp.envs.torchrl_env import LandingEnvBase
 from lunar_exp.sim import episode as E
 from lunar_exp.task.landing import LandingLogic, StepResult
@@ -30,7 +31,9 @@ class BatchedLandingEnv(LandingEnvBase):
 
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg = cfg
-        self.rand = randomization if randomization is not None else cfg.randomization
+        # Plain copies of what each reset reads (see lunar_exp.config.plain).
+        self.rand = plain(randomization if randomization is not None else cfg.randomization)
+        self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
         ref = make_composer_env(cfg)                  # compile exactly the composer model
         task = ref.task
         base = ref.physics.model.ptr
@@ -78,10 +81,10 @@ class BatchedLandingEnv(LandingEnvBase):
         tilts, rocks = [], []
         for k, i in enumerate(rows):
             m = self.models[i]
-            ep = E.sample_episode(self.rand, self.cfg.env, self.rngs[i])
-            E.apply_episode(m, self.index, ep, self.cfg.robot, self.cfg.env.soil.damping_ratio,
+            ep = E.sample_episode(self.rand, self._env_cfg, self.rngs[i])
+            E.apply_episode(m, self.index, ep, self._robot_cfg, self._env_cfg.soil.damping_ratio,
                             self.calibration)
-            E.place_robot(m, d, self.index, ep, self.cfg.robot)
+            E.place_robot(m, d, self.index, ep, self._robot_cfg)
             mujoco.mj_getState(m, d, self.state[i], _STATE)
             sens[k] = d.sensordata
             self.ctrl[i, 0] = d.ctrl

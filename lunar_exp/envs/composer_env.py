@@ -9,6 +9,7 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
+from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
 from lunar_exp.sim import names as N
 from lunar_exp.sim.robot import LunarQuadruped
@@ -20,7 +21,9 @@ from lunar_exp.task.signals import SensorLayout
 class LandingTask(composer.Task):
     def __init__(self, cfg, randomization=None):
         self._cfg = cfg
-        self._rand = randomization if randomization is not None else cfg.randomization
+        # Plain copies of what each episode start reads (see lunar_exp.config.plain).
+        self._rand = plain(randomization if randomization is not None else cfg.randomization)
+        self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
         self._arena = LunarTerrain(cfg.env)
         self._robot = LunarQuadruped(cfg.robot)
         self._arena.add_free_entity(self._robot)
@@ -59,10 +62,10 @@ class LandingTask(composer.Task):
 
     def initialize_episode(self, physics, random_state):
         model, data = physics.model.ptr, physics.data.ptr
-        ep = E.sample_episode(self._rand, self._cfg.env, random_state)
-        E.apply_episode(model, self.index, ep, self._cfg.robot, self._cfg.env.soil.damping_ratio,
+        ep = E.sample_episode(self._rand, self._env_cfg, random_state)
+        E.apply_episode(model, self.index, ep, self._robot_cfg, self._env_cfg.soil.damping_ratio,
                         self.calibration)
-        E.place_robot(model, data, self.index, ep, self._cfg.robot)
+        E.place_robot(model, data, self.index, ep, self._robot_cfg)
         self.episode = ep
         self._obs = self.logic.reset(np.array([0]), np.array(data.sensordata)[None],
                                      ep.tilt[None], ep.rocks[None])

@@ -45,7 +45,7 @@ class BatchedCollector:
         if unknown:
             raise ValueError(f"policy in_keys {unknown} are not observations of the env")
         self.term_names = list(env.logic.reward_fn.terms)
-        self._obs = None
+        self._obs = None                  # observations of the next step; None: reset first
         self._traj = np.arange(n)
 
     def update_policy_weights_(self):
@@ -56,17 +56,14 @@ class BatchedCollector:
 
     def __iter__(self):
         frames = 0
-        if self._obs is None:
-            self._obs = self.env.reset_all()
         while frames < self.total_frames:
-            with torch.no_grad(), set_exploration_type(self.exploration_type):
-                batch = self._rollout()
+            batch = self.rollout(self.T)
             frames += batch.numel()
             yield batch
 
-    def _buffers(self):
+    def _buffers(self, T: int):
         """numpy arrays [N, T, ...] (cheap per-step writes; wrapped as tensors without a copy)."""
-        N, T = self.N, self.T
+        N = self.N
 
         def f(*shape, dtype=np.float32):
             return np.empty((N, T, *shape), dtype=dtype)
@@ -78,9 +75,18 @@ class BatchedCollector:
         info = {k: f(1, dtype=_NP_DTYPES[d]) for k, d in INFO.items()}
         return obs, nxt, terms, info
 
-    def _rollout(self) -> TensorDict:
-        env, N, T = self.env, self.N, self.T
-        obs_buf, nxt, terms, info = self._buffers()
+    def rollout(self, steps: int, until_all_done: bool = False) -> TensorDict:
+        """The next `steps` steps of every env, [N, steps]; with until_all_done, it stops early
+        at the step by which every env has finished at least one episode."""
+        if self._obs is None:
+            self._obs = self.env.reset_all()
+        with torch.no_grad(), set_exploration_type(self.exploration_type):
+            return self._rollout(steps, until_all_done)
+
+    def _rollout(self, T: int, until_all_done: bool) -> TensorDict:
+        env, N = self.env, self.N
+        obs_buf, nxt, terms, info = self._buffers(T)
+        finished = np.zeros(N, dtype=bool)
         outs, traj = None, np.empty((N, T), dtype=np.int64)
         module = self.policy.module
         for t in range(T):
@@ -109,6 +115,14 @@ class BatchedCollector:
             if len(done):                      # numbered as the Collector numbers them
                 start = int(self._traj.max()) + 1
                 self._traj[done] = np.arange(start, start + len(done))
+            finished[done] = True
+            if until_all_done and finished.all():
+                T = t + 1
+                break
+        if T < obs_buf["clearance"].shape[1]:
+            obs_buf, nxt, terms, info, outs = ({k: v[:, :T] for k, v in d.items()}
+                                               for d in (obs_buf, nxt, terms, info, outs))
+            traj = traj[:, :T]
         tensors = {k: torch.from_numpy(v) for k, v in nxt.items()}
         tensors["done"] = tensors["terminated"] | tensors["truncated"]
         tensors["terms"] = {k: torch.from_numpy(v) for k, v in terms.items()}
@@ -118,3 +132,12 @@ class BatchedCollector:
                 "done": false, "terminated": false.clone(), "truncated": false.clone(),
                 "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}
         return TensorDict(root, batch_size=[N, T])
+
+
+def evaluate_rollout(env: BatchedLandingEnv, policy, max_steps: int) -> TensorDict:
+    """Deterministic episodes from a fresh reset of every env, stopping once each has finished
+    one (or after max_steps): what `env.rollout(max_steps, policy, auto_reset=True,
+    break_when_any_done=False)` returns, up to that step."""
+    col = BatchedCollector(env, policy, env.batch_size[0], env.batch_size[0],
+                           exploration_type=ExplorationType.DETERMINISTIC)
+    return col.rollout(max_steps, until_all_done=True)

@@ -12,14 +12,17 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from lunar_exp.envs.batched import BatchedLandingEnv
 from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.rl.collect import BatchedCollector, evaluate_rollout
 from lunar_exp.rl.episodes import EpisodeTracker, first_episodes, summarize
-from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size
+from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size, sampling_policy
 from lunar_exp.sim.names import N_JOINTS
 
 
@@ -40,8 +43,13 @@ class NominalPolicy(TensorDictModule):
 @torch.no_grad()
 def evaluate_policy(env, policy, episodes_needed: int, max_steps: int, term_names) -> list[dict]:
     """Deterministic rollouts of a (batched) env until each env finished one episode."""
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(max_steps, policy, break_when_any_done=False, auto_reset=True)
+    if isinstance(env, BatchedLandingEnv):
+        if isinstance(policy, ProbabilisticActor):
+            policy = sampling_policy(policy)
+        td = evaluate_rollout(env, policy, max_steps)
+    else:
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            td = env.rollout(max_steps, policy, break_when_any_done=False, auto_reset=True)
     n = env.batch_size[0] if env.batch_size else 1
     eps = first_episodes(td, n, term_names)
     return eps[:episodes_needed]
@@ -80,6 +88,20 @@ class _Stop:
     def __exit__(self, *exc):
         for s, h in self._old.items():
             signal.signal(s, h)
+
+
+def make_collector(env, actor, kind: str, frames_per_batch: int, total_frames: int, device):
+    """algo.collector: the BatchedCollector (batched env, CPU policy) or torchrl's Collector.
+    Both draw actions with sampling_policy(actor) and yield the same batches."""
+    policy = sampling_policy(actor)
+    fast = isinstance(env, BatchedLandingEnv) and device.type == "cpu"
+    if kind == "batched" or (kind == "auto" and fast):
+        if not fast:
+            raise ValueError("algo.collector=batched: needs env.backend=batched and a CPU policy")
+        return BatchedCollector(env, policy, frames_per_batch, total_frames)
+    # The policy is feed-forward: it needs no env transforms (no InitTracker).
+    return Collector(env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
+                     device=device, auto_register_policy_transforms=False)
 
 
 def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
@@ -126,10 +148,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
         env.close(), eval_env.close()
         return summary
     fpb = int(algo.frames_per_batch)
-    # The policy is feed-forward: it needs no env transforms (no InitTracker).
-    collector = Collector(env, actor, frames_per_batch=fpb,
-                          total_frames=math.ceil(remaining / fpb) * fpb, device=device,
-                          auto_register_policy_transforms=False)
+    collector = make_collector(env, actor, algo.collector, fpb,
+                               math.ceil(remaining / fpb) * fpb, device)
     tracker = EpisodeTracker(algo.num_envs, term_names)
     recent: list[dict] = []
     bar = tqdm(total=int(algo.total_frames), initial=frames, unit="frame", disable=not progress,
@@ -207,9 +227,10 @@ def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo, actor, critic) -> d
     n = flat.numel()
     mb = min(int(algo.minibatch_size), n)
     logs, epochs_done, stopped_early = [], 0, False
-    for _ in range(int(algo.epochs)):
-        with torch.no_grad():
-            gae(data)
+    for epoch in range(int(algo.epochs)):
+        if epoch == 0 or algo.recompute_advantage:
+            with torch.no_grad():
+                gae(data)
         flat = data.reshape(-1)
         perm = torch.randperm(n)
         kls = []

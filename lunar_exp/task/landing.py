@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import numpy as np
-from omegaconf import OmegaConf
 
+from lunar_exp.config import plain
 from lunar_exp.sim import names as N
 from lunar_exp.sim import robot as R
 from lunar_exp.task import geometry as G
@@ -49,13 +48,6 @@ INFO = {
 }
 
 
-def _plain(node):
-    """A resolved config subtree as nested SimpleNamespace (fast attribute access)."""
-    def conv(x):
-        return SimpleNamespace(**{k: conv(v) for k, v in x.items()}) if isinstance(x, dict) else x
-    return conv(OmegaConf.to_container(node, resolve=True))
-
-
 def phase_update(phase: np.ndarray, touched: np.ndarray, v_n: np.ndarray,
                  rest_velocity: float) -> np.ndarray:
     """One step of the phase label: contact preparation until the first touchdown; energy
@@ -89,7 +81,7 @@ class LandingLogic:
     def __init__(self, cfg, layout: SensorLayout, batch: int):
         # Plain attribute copies of the config read in the hot path: OmegaConf attribute
         # access costs ~20 % of a batched step.
-        self.task_cfg = _plain(cfg.task)
+        self.task_cfg = plain(cfg.task)
         self.gravity = float(cfg.env.gravity)
         self.divergence_velocity = float(cfg.env.divergence_velocity)
         self.layout = layout
