@@ -1,13 +1,19 @@
 """Throughput of the layouts, measured in one run on this machine.
 
-  floor      mujoco.rollout of N copies, 10 substeps per control step, PD inside MuJoCo, no
-             task logic, no Python per env (1 and 2 threads): the physics floor
-  naive      TorchRL Collector over one composer env, the paper's [512, 512] actor in the loop
-  batched    TorchRL Collector over the batched env (N = 16 and 64), same actor
-  ppo        end-to-end PPO with the paper's settings (16 envs, 2048 frames, 5 epochs), and
-             two variants: 2 torch threads while collecting, 64 envs
-  rss        peak resident memory of a process stepping the batched env with N = 16 and 256
+  floor       mujoco.rollout of N=64 copies, 10 substeps per control step, PD inside MuJoCo, no
+              task logic, no Python per env (1 and 2 threads): the physics floor
+  naive       torchrl Collector over one composer env, the paper's [512, 512] actor in the loop
+  collector   torchrl Collector over the batched env (N = 16 and 64), the same actor as one
+              module (sampling_policy), 1 torch thread while collecting (algo.collect_threads)
+  batched     BatchedCollector over the batched env (N = 16 and 64): the training default,
+              same batches as the Collector (tests/test_collect.py)
+  ppo         end-to-end PPO with the paper's settings (16 envs, 2048 frames, minibatch 2048,
+              5 epochs, [512, 512]) and the default evaluation cadence (16 episodes every 50
+              iterations); variants without evaluation: torchrl's Collector, 64 envs
+  rss         peak resident memory of a process collecting with N = 16 and 256 envs, and the
+              same minus a process that imported the same modules (what the envs add)
 
+Each rate is the median of --repeats runs (this VM's speed varies by ~20 % run to run).
 Prints a table, then one JSON object as the last line; --out writes that JSON to a file.
 Usage: python benchmarks/throughput.py [--quick] [--out benchmarks/results/throughput.json]
 """
@@ -17,6 +23,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -52,90 +59,154 @@ def floor_fps(cfg, n_envs: int, nthread: int, steps: int) -> float:
     return n_envs * steps / dt
 
 
-def collector_fps(cfg, env, frames: int, fpb: int) -> float:
-    from torchrl.collectors import Collector
-
-    from lunar_exp.rl.models import build_actor_critic, obs_size
-
-    actor, _, _ = build_actor_critic(cfg.algo, obs_size())
-    col = Collector(env, actor, frames_per_batch=fpb, total_frames=frames + fpb)
+def collect_fps(make_collector, env, policy, frames: int, fpb: int) -> float:
+    col = make_collector(env, policy, fpb, frames + fpb)
     it = iter(col)
     next(it)                                   # warm-up batch
     t = time.perf_counter()
-    n = 0
-    for batch in it:
-        n += batch.numel()
+    n = sum(batch.numel() for batch in it)
     dt = time.perf_counter() - t
     col.shutdown()
     return n / dt
 
 
-def ppo_fps(cfg, iterations: int, *overrides) -> float:
+def torchrl_collector(env, policy, fpb, total):
+    from torchrl.collectors import Collector
+    return Collector(env, policy, frames_per_batch=fpb, total_frames=total,
+                     auto_register_policy_transforms=False)
+
+
+def batched_collector(env, policy, fpb, total):
+    from lunar_exp.rl.collect import BatchedCollector
+    return BatchedCollector(env, policy, fpb, total)
+
+
+def actor(cfg, fast: bool):
+    from lunar_exp.rl.models import build_actor_critic, obs_size, sampling_policy
+
+    a, _, _ = build_actor_critic(cfg.algo, obs_size())
+    return sampling_policy(a) if fast else a
+
+
+def ppo_fps(iterations: int, *overrides) -> tuple[float, float]:
+    """-> (frames/s over the whole run, frames/s of the iterations alone: no evaluation)."""
     from lunar_exp.rl.logger import RunLogger
     from lunar_exp.rl.ppo import train
 
-    fpb = cfg.algo.frames_per_batch
-    c = compose(["wandb.mode=disabled", "eval.every=0", "checkpoint.every=0",
-                 f"algo.total_frames={fpb * iterations}", "eval.episodes=2", *overrides])
+    c = compose(["wandb.mode=disabled", "checkpoint.every=0", *overrides])
+    c.algo.total_frames = int(c.algo.frames_per_batch) * iterations
     with tempfile.TemporaryDirectory() as d:
         log = RunLogger(c, d)
         summary = train(c, d, log, progress=False)
         log.close()
-    return summary["fps_total"]
+        with open(os.path.join(d, "metrics.jsonl")) as f:
+            rows = [json.loads(line) for line in f]
+    # row["fps"] = batch frames / time since the previous row: evaluations fall between rows,
+    # so the rows after one are dropped from the evaluation-free rate.
+    evals = {i + 1 for i, r in enumerate(rows) if "eval/return" in r}
+    kept = [r for i, r in enumerate(rows) if i not in evals and i > 0]   # row 0: warm-up
+    fpb = int(c.algo.frames_per_batch)
+    return summary["fps_total"], len(kept) * fpb / sum(fpb / r["fps"] for r in kept)
+
+
+# VmHWM, not getrusage: ru_maxrss survives exec and reports the forking parent's peak.
+_RSS = """
+import sys, torch
+from lunar_exp.config import compose
+from lunar_exp.envs.batched import BatchedLandingEnv
+from lunar_exp.rl.collect import BatchedCollector
+from lunar_exp.rl.models import build_actor_critic, obs_size, sampling_policy
+n = int(sys.argv[1])
+if n:
+    torch.set_num_threads(1)
+    cfg = compose([])
+    actor, _, _ = build_actor_critic(cfg.algo, obs_size())
+    env = BatchedLandingEnv(cfg, n, seed=0)
+    for _ in BatchedCollector(env, sampling_policy(actor), n * 50, n * 100):
+        pass
+hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM:")][0]
+print(int(hwm.split()[1]) / 1024)
+"""
 
 
 def rss_child(n: int) -> float:
-    code = ("import resource, torch; from lunar_exp.config import compose;"
-            "from lunar_exp.envs.batched import BatchedLandingEnv;"
-            f"e = BatchedLandingEnv(compose([]), {n}, seed=0); td = e.reset();"
-            "[e.step(td.set('action', torch.zeros(" + str(n) + ", 12))) for _ in range(50)];"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    """Peak RSS (MiB) of a process collecting 100 steps of n envs; n = 0: imports only."""
+    out = subprocess.run([sys.executable, "-c", _RSS, str(n)], capture_output=True, text=True,
+                         check=True)
     return float(out.stdout.strip().splitlines()[-1])
+
+
+def median(fn, repeats: int) -> float:
+    return statistics.median(fn() for _ in range(repeats))
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke check)")
+    p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out")
     args = p.parse_args()
-    q = args.quick
-    torch.set_num_threads(2)
+    q, k = args.quick, 1 if args.quick else args.repeats
+    torch.set_num_threads(1)                   # = algo.collect_threads, as while training
     cfg = compose([])
     from lunar_exp.envs.batched import BatchedLandingEnv
     from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 
+    def batched(n):
+        return BatchedLandingEnv(cfg, n, seed=0, nthread=2)
+
+    steps = 20 if q else 100                   # control steps per env per measurement
     res = {}
-    res["floor_fps_1thread"] = floor_fps(cfg, 64, 1, 20 if q else 150)
-    res["floor_fps"] = floor_fps(cfg, 64, 2, 20 if q else 150)
-    res["naive_fps"] = collector_fps(cfg, ComposerLandingEnv(cfg, seed=0), 400 if q else 4000, 200)
-    res["batched_fps_16"] = collector_fps(cfg, BatchedLandingEnv(cfg, 16, seed=0, nthread=2),
-                                          2048 if q else 20480, 2048)
-    res["batched_fps_64"] = collector_fps(cfg, BatchedLandingEnv(cfg, 64, seed=0, nthread=2),
-                                          4096 if q else 40960, 4096)
-    res["batched_fps"] = max(res["batched_fps_16"], res["batched_fps_64"])
-    res["ppo_fps"] = ppo_fps(cfg, 2 if q else 12)
-    res["ppo_fps_collect_threads_2"] = ppo_fps(cfg, 2 if q else 12, "algo.collect_threads=2")
-    res["ppo_fps_64_envs"] = ppo_fps(cfg, 2 if q else 12, "algo.num_envs=64")
-    res["rss_mib_16"] = rss_child(16)
-    res["rss_mib_256"] = rss_child(256)
+    res["floor_fps_1thread"] = median(lambda: floor_fps(cfg, 64, 1, steps), k)
+    res["floor_fps"] = median(lambda: floor_fps(cfg, 64, 2, steps), k)
+    res["naive_fps"] = median(lambda: collect_fps(
+        torchrl_collector, ComposerLandingEnv(cfg, seed=0), actor(cfg, False), 400 if q else 2000,
+        200), k)
+    for n in (16, 64):
+        fpb = n * 64
+        res[f"collector_fps_{n}"] = median(lambda: collect_fps(
+            torchrl_collector, batched(n), actor(cfg, True), n * steps * 2, fpb), k)
+        res[f"batched_fps_{n}"] = median(lambda: collect_fps(
+            batched_collector, batched(n), actor(cfg, True), n * steps * 2, fpb), k)
+    res["batched_fps"] = res["batched_fps_64"]
+    # PPO: the paper's 16 envs with the default evaluation cadence, 50 iterations (one
+    # evaluation at the end: the default eval.every); torch threads as configured.
+    iters = 3 if q else 50
+    res["ppo_fps"], res["ppo_fps_no_eval"] = ppo_fps(iters, *(["eval.every=0"] if q else []))
+    short = 3 if q else 12
+    res["ppo_fps_torchrl_collector"] = ppo_fps(short, "eval.every=0",
+                                               "algo.collector=torchrl")[1]
+    res["ppo_fps_64_envs"] = ppo_fps(short, "eval.every=0", "algo.num_envs=64")[1]
+    base = rss_child(0)
+    res["rss_mib_16"], res["rss_mib_256"] = rss_child(16), rss_child(256)
+    res["rss_envs_mib_16"] = res["rss_mib_16"] - base
+    res["rss_envs_mib_256"] = res["rss_mib_256"] - base
     res["batched_over_floor"] = res["batched_fps"] / res["floor_fps"]
     res["batched_over_naive"] = res["batched_fps"] / res["naive_fps"]
+    res["collector_over_floor"] = res["collector_fps_64"] / res["floor_fps"]
+    res["minutes_for_10M_frames"] = 1e7 / res["ppo_fps"] / 60
     res["machine"] = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+    res["repeats"] = k
     rows = [("physics floor, rollout N=64, 1 thread", "floor_fps_1thread"),
             ("physics floor, rollout N=64, 2 threads", "floor_fps"),
-            ("Collector over one composer env (naive)", "naive_fps"),
-            ("Collector over batched env, N=16", "batched_fps_16"),
-            ("Collector over batched env, N=64", "batched_fps_64"),
-            ("PPO end to end, paper settings (16 envs)", "ppo_fps"),
-            ("  same, 2 torch threads while collecting", "ppo_fps_collect_threads_2"),
-            ("  same, 64 envs (not the paper's 16)", "ppo_fps_64_envs")]
+            ("torchrl Collector, one composer env (naive)", "naive_fps"),
+            ("torchrl Collector, batched env N=16", "collector_fps_16"),
+            ("torchrl Collector, batched env N=64", "collector_fps_64"),
+            ("BatchedCollector, batched env N=16", "batched_fps_16"),
+            ("BatchedCollector, batched env N=64", "batched_fps_64"),
+            ("PPO, paper settings (16 envs), eval every 50", "ppo_fps"),
+            ("  same, evaluation time left out", "ppo_fps_no_eval"),
+            ("  same, torchrl Collector (no eval)", "ppo_fps_torchrl_collector"),
+            ("  same, 64 envs, not the paper's 16 (no eval)", "ppo_fps_64_envs")]
     print(f"{'layout':48s} {'frames/s':>10s}")
     for label, key in rows:
         print(f"{label:48s} {res[key]:10.0f}")
-    print(f"peak RSS: N=16 {res['rss_mib_16']:.0f} MiB, N=256 {res['rss_mib_256']:.0f} MiB")
+    print(f"peak RSS: N=16 {res['rss_mib_16']:.0f} MiB, N=256 {res['rss_mib_256']:.0f} MiB "
+          f"({res['rss_envs_mib_16']:.0f} and {res['rss_envs_mib_256']:.0f} MiB above the imports)")
     print(f"batched / floor = {res['batched_over_floor']:.2f}   batched / naive = "
-          f"{res['batched_over_naive']:.1f}")
+          f"{res['batched_over_naive']:.1f}   torchrl Collector / floor = "
+          f"{res['collector_over_floor']:.2f}   10 M PPO frames: "
+          f"{res['minutes_for_10M_frames']:.0f} min")
     line = json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in res.items()})
     if args.out:
         with open(args.out, "w") as f:

@@ -75,3 +75,10 @@ def test_terrain_height_of_a_cap():
     rocks = np.array([[0.0, 0.0, -0.05, 0.1]])            # center 5 cm under the surface
     h = terrain_height(np.array([[0.0, 0.0], [0.05, 0.0], [0.5, 0.0]]), rocks)
     np.testing.assert_allclose(h, [0.05, -0.05 + math.sqrt(0.01 - 0.0025), 0.0], atol=1e-12)
+
+
+def test_cross_matches_numpy():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(5, 4, 3)), rng.normal(size=(5, 4, 3))
+    np.testing.assert_allclose(G.cross(a, b), np.cross(a, b), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(G.cross(a, b[0]), np.cross(a, b[0]), rtol=0, atol=1e-12)

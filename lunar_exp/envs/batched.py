@@ -114,8 +114,8 @@ class BatchedLandingEnv(LandingEnvBase):
                              skip_checks=True, state=state, sensordata=sens)
         # MuJoCo resets a diverged MjData to qpos0 and carries on: time jumping back is the
         # tell-tale. Report such envs to the MDP as non-finite readings (cause "physics").
-        t0 = self.state[:, 0]
-        diverged = ~np.isclose(state[:, -1, 0] - t0, self.substeps * self.models[0].opt.timestep)
+        elapsed = state[:, -1, 0] - self.state[:, 0]
+        diverged = np.abs(elapsed - self.substeps * self.models[0].opt.timestep) > 1e-9
         if diverged.any():
             sens = sens.copy()
             sens[diverged] = np.nan

@@ -6,18 +6,36 @@ import numpy as np
 from lunar_exp.sim.terrain import terrain_height
 
 
+# These run on every control step for a batch of ~16 envs, where numpy's per-call cost
+# dominates: hence element writes instead of stacks and a written-out cross product.
+
 def quat_to_mat(q: np.ndarray) -> np.ndarray:
     """(..., 4) unit quaternions (w, x, y, z) -> (..., 3, 3) rotation matrices."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    m = np.empty(q.shape[:-1] + (3, 3))
+    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    m[..., 0, 1] = 2 * (x * y - w * z)
+    m[..., 0, 2] = 2 * (x * z + w * y)
+    m[..., 1, 0] = 2 * (x * y + w * z)
+    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    m[..., 1, 2] = 2 * (y * z - w * x)
+    m[..., 2, 0] = 2 * (x * z - w * y)
+    m[..., 2, 1] = 2 * (y * z + w * x)
+    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (np.cross, at a third of its cost for small batches)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    return v / np.maximum(np.sqrt((v * v).sum(-1, keepdims=True)), 1e-12)
 
 
 def support_points(foot_pos: np.ndarray, tilt: np.ndarray, rocks: np.ndarray) -> np.ndarray:
@@ -35,7 +53,7 @@ def support_direction(points: np.ndarray, tilt: np.ndarray) -> np.ndarray:
     slope normal. On a plane it is the slope normal; a protrusion under one foot tilts it."""
     d1 = points[:, 3] - points[:, 0]   # fl -> rr
     d2 = points[:, 2] - points[:, 1]   # fr -> rl
-    n = _unit(np.cross(d1, d2))
+    n = _unit(cross(d1, d2))
     flip = np.einsum("bi,bi->b", n, tilt[:, :, 2]) < 0
     n[flip] *= -1
     return n
@@ -45,7 +63,7 @@ def support_frame(n: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
     """(B, 3, 3) columns e1, e2, n: e1 is the body's heading projected onto the support plane."""
     x = body_rot[:, :, 0]
     e1 = _unit(x - np.einsum("bi,bi->b", x, n)[:, None] * n)
-    e2 = np.cross(n, e1)
+    e2 = cross(n, e1)
     return np.stack([e1, e2, n], -1)
 
 
