@@ -79,6 +79,7 @@ def validate_randomization(rand, where: str = "randomization"):
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
 
 COLLECTORS = ("auto", "batched", "torchrl")
+GRAD_DTYPES = ("auto", "bfloat16", "float32")
 
 
 def validate(cfg) -> None:
@@ -165,6 +166,8 @@ def validate(cfg) -> None:
         if a.frames_per_batch % a.num_envs:
             raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: not a multiple of "
                               f"algo.num_envs={a.num_envs}")
+        if a.grad_dtype not in GRAD_DTYPES:
+            raise ConfigError(f"algo.grad_dtype={a.grad_dtype!r}: allowed {list(GRAD_DTYPES)}")
         if a.collector not in COLLECTORS:
             raise ConfigError(f"algo.collector={a.collector!r}: allowed {list(COLLECTORS)}")
         if a.collector == "batched" and env.backend != "batched":

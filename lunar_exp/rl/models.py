@@ -71,6 +71,56 @@ class ObsEncoder(nn.Module):
         return self.normalizer(torch.cat(obs, -1))
 
 
+class _LowPrecisionGrad(torch.autograd.Function):
+    """y = x W^T + b in float32; the backward's two matmuls in `dtype`, accumulated and
+    returned as float32."""
+
+    @staticmethod
+    def forward(ctx, x, weight, bias, dtype):
+        ctx.save_for_backward(x, weight)
+        ctx.dtype = dtype
+        return nn.functional.linear(x, weight, bias)
+
+    @staticmethod
+    def backward(ctx, grad):
+        x, weight = ctx.saved_tensors
+        g = grad.reshape(-1, grad.shape[-1])
+        g_low = g.to(ctx.dtype)
+        grad_x = None
+        if ctx.needs_input_grad[0]:
+            grad_x = (g_low @ weight.to(ctx.dtype)).to(x.dtype).reshape(x.shape)
+        grad_w = (g_low.t() @ x.reshape(-1, x.shape[-1]).to(ctx.dtype)).to(weight.dtype)
+        return grad_x, grad_w, g.sum(0), None
+
+
+class Linear(nn.Linear):
+    """nn.Linear whose backward may run in a lower precision (`grad_dtype`, set by the trainer
+    from algo.grad_dtype). The forward, so every loss, probability ratio and value, stays
+    float32; only the gradients carry bfloat16's ~3 significant digits (each minibatch's own
+    sampling noise is far larger). On a CPU with native bf16 (AMX) it halves a PPO epoch."""
+
+    grad_dtype: torch.dtype | None = None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.grad_dtype is None or not self.training or not torch.is_grad_enabled():
+            return super().forward(x)
+        return _LowPrecisionGrad.apply(x, self.weight, self.bias, self.grad_dtype)
+
+
+def set_grad_dtype(module: nn.Module, dtype: torch.dtype | None) -> None:
+    for m in module.modules():
+        if isinstance(m, Linear):
+            m.grad_dtype = dtype
+
+
+def native_bf16() -> bool:
+    """The CPU multiplies bfloat16 natively (oneDNN's check: AVX512-BF16 or AMX)."""
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
 def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
     """-> (actor, critic, normalizer). The actor is a bounded TanhNormal policy whose mode at
     initialization is ~0: the untrained policy is the nominal posture."""
@@ -78,7 +128,7 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
     act = _ACT[algo_cfg.activation]
     encode = TensorDictModule(ObsEncoder(norm), in_keys=list(OBS_KEYS), out_keys=["obs_vec"])
     mean_net = MLP(in_features=n_obs, out_features=n_act, num_cells=list(algo_cfg.hidden),
-                   activation_class=act)
+                   activation_class=act, layer_class=Linear)
     with torch.no_grad():  # near-zero residual at start
         mean_net[-1].weight.mul_(0.01)
         mean_net[-1].bias.zero_()
@@ -92,7 +142,7 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
         distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
         return_log_prob=True)
     value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
-                    activation_class=act)
+                    activation_class=act, layer_class=Linear)
     critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
     return actor, critic, norm
 

@@ -22,8 +22,20 @@ from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.collect import BatchedCollector, evaluate_rollout
 from lunar_exp.rl.episodes import EpisodeTracker, first_episodes, summarize
-from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size, sampling_policy
+from lunar_exp.rl.models import (OBS_KEYS, build_actor_critic, native_bf16, obs_size,
+                                  sampling_policy, set_grad_dtype)
 from lunar_exp.sim.names import N_JOINTS
+
+
+GRAD_DTYPES = {"bfloat16": torch.bfloat16, "float32": None}
+
+
+def resolve_grad_dtype(name: str, device: torch.device):
+    """algo.grad_dtype -> the dtype of the backward's matmuls (None: float32). auto: bfloat16
+    on a CPU that has it natively (emulated it would be slower), float32 otherwise."""
+    if name == "auto":
+        return torch.bfloat16 if device.type == "cpu" and native_bf16() else None
+    return GRAD_DTYPES[name]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -127,6 +139,9 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     term_names = list(env.observation_spec["terms"].keys())
     actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec))
     actor, critic = actor.to(device), critic.to(device)
+    grad_dtype = resolve_grad_dtype(algo.grad_dtype, device)
+    set_grad_dtype(actor, grad_dtype)
+    set_grad_dtype(critic, grad_dtype)
     loss_fn = ClipPPOLoss(actor, critic, clip_epsilon=algo.clip_epsilon,
                           entropy_bonus=algo.entropy_coef > 0, entropy_coeff=algo.entropy_coef,
                           critic_coeff=algo.value_coef, loss_critic_type="l2",
