@@ -129,3 +129,18 @@ def test_evaluate_rollout_scores_the_episodes_env_rollout_scores(make_cfg, actor
         assert b["cause"] == a["cause"]
         for k in a.keys() - {"cause"}:
             assert b[k] == pytest.approx(a[k], rel=1e-5, abs=1e-6), k
+
+
+def test_batched_collector_refuses_a_non_finite_observation(cfg, actor):
+    env = BatchedLandingEnv(cfg, 2, seed=0)
+    step = env.logic.step
+
+    def broken(action, sens):
+        r = step(action, sens)
+        r.obs["joint_vel"][1, 3] = float("nan")
+        return r
+
+    env.logic.step = broken
+    col = BatchedCollector(env, sampling_policy(actor), 4, 4)
+    with pytest.raises(FloatingPointError, match="non-finite observation 'joint_vel'"):
+        next(iter(col))

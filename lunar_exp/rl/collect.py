@@ -1,4 +1,4 @@
-"""Fixed-length rollouts of the batched env written straight into preallocated tensors.
+"""Fixed-length rollouts of the batched env written straight into preallocated arrays.
 
 torchrl's `Collector` builds, copies and reshapes a TensorDict of ~110 entries on every control
 step; with the paper's 16 envs that plumbing costs more than the physics. `BatchedCollector`
@@ -39,8 +39,7 @@ class BatchedCollector:
         self.N, self.T = n, frames_per_batch // n
         self.total_frames = total_frames
         self.exploration_type = exploration_type
-        self.in_keys = [k for k in policy.in_keys]
-        self.out_keys = [k for k in policy.out_keys]
+        self.in_keys, self.out_keys = list(policy.in_keys), list(policy.out_keys)
         unknown = [k for k in self.in_keys if k not in OBSERVATIONS]
         if unknown:
             raise ValueError(f"policy in_keys {unknown} are not observations of the env")

@@ -27,15 +27,12 @@ from lunar_exp.rl.models import (OBS_KEYS, build_actor_critic, native_bf16, obs_
 from lunar_exp.sim.names import N_JOINTS
 
 
-GRAD_DTYPES = {"bfloat16": torch.bfloat16, "float32": None}
-
-
 def resolve_grad_dtype(name: str, device: torch.device):
     """algo.grad_dtype -> the dtype of the backward's matmuls (None: float32). auto: bfloat16
     on a CPU that has it natively (emulated it would be slower), float32 otherwise."""
     if name == "auto":
-        return torch.bfloat16 if device.type == "cpu" and native_bf16() else None
-    return GRAD_DTYPES[name]
+        name = "bfloat16" if device.type == "cpu" and native_bf16() else "float32"
+    return None if name == "float32" else getattr(torch, name)
 
 
 def resolve_device(name: str) -> torch.device:
