@@ -2,6 +2,7 @@
 the same seed gives the same metrics."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -83,6 +84,7 @@ def test_sigterm_checkpoints_and_resume_continues(tmp_path):
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0, out
     assert "stopped by SIGTERM" in out
+    assert re.search(r"eval\s+return -?\d", out), out    # the stop's own evaluation is reported
     last = run_dir / "checkpoints" / "last.pt"
     ck = ckpt_io.load(last)
     assert ck["frames"] >= 1024 and not (run_dir / "checkpoints" / "final.pt").exists()

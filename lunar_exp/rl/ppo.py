@@ -215,10 +215,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
             if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:
                 save(f"iter_{iteration:06d}.pt")
+            summary = row
             if stop.requested is not None:
                 stop_reason = stop.requested
                 break
-            summary = row
     bar.close()
     save("last.pt")
     if stop_reason == "total_frames":
