@@ -13,7 +13,9 @@
   rss         peak resident memory of a process collecting with N = 16 and 256 envs, and the
               same minus a process that imported the same modules (what the envs add)
 
-Each rate is the median of --repeats runs (this VM's speed varies by ~20 % run to run).
+Each collection rate is the median of --repeats rounds, each round measuring every layout once
+back to back; each ratio is the median of its per-round ratios (this VM's speed drifts by ~20 %
+over minutes, so ratios across rounds would mix its phases).
 Prints a table, then one JSON object as the last line; --out writes that JSON to a file.
 Usage: python benchmarks/throughput.py [--quick] [--out benchmarks/results/throughput.json]
 """
@@ -136,10 +138,6 @@ def rss_child(n: int) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def median(fn, repeats: int) -> float:
-    return statistics.median(fn() for _ in range(repeats))
-
-
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke check)")
@@ -156,23 +154,33 @@ def main():
         return BatchedLandingEnv(cfg, n, seed=0, nthread=2)
 
     steps = 20 if q else 100                   # control steps per env per measurement
-    res = {}
-    res["floor_fps_1thread"] = median(lambda: floor_fps(cfg, 64, 1, steps), k)
-    res["floor_fps"] = median(lambda: floor_fps(cfg, 64, 2, steps), k)
-    res["naive_fps"] = median(lambda: collect_fps(
-        torchrl_collector, ComposerLandingEnv(cfg, seed=0), actor(cfg, False), 400 if q else 2000,
-        200), k)
+    # Each repeat measures every collection layout once, back to back, so a ratio is taken
+    # within one repeat (the VM drifts over minutes) and the reported value is its median.
+    measures = {
+        "floor_fps_1thread": lambda: floor_fps(cfg, 64, 1, steps),
+        "floor_fps": lambda: floor_fps(cfg, 64, 2, steps),
+        "naive_fps": lambda: collect_fps(torchrl_collector, ComposerLandingEnv(cfg, seed=0),
+                                         actor(cfg, False), 400 if q else 2000, 200),
+    }
     for n in (16, 64):
-        fpb = n * 64
-        res[f"collector_fps_{n}"] = median(lambda: collect_fps(
-            torchrl_collector, batched(n), actor(cfg, True), n * steps * 2, fpb), k)
-        res[f"batched_fps_{n}"] = median(lambda: collect_fps(
-            batched_collector, batched(n), actor(cfg, True), n * steps * 2, fpb), k)
+        measures[f"collector_fps_{n}"] = lambda n=n: collect_fps(
+            torchrl_collector, batched(n), actor(cfg, True), n * steps * 2, n * 64)
+        measures[f"batched_fps_{n}"] = lambda n=n: collect_fps(
+            batched_collector, batched(n), actor(cfg, True), n * steps * 2, n * 64)
+    runs = [{key: fn() for key, fn in measures.items()} for _ in range(k)]
+    res = {key: statistics.median(r[key] for r in runs) for key in measures}
     res["batched_fps"] = res["batched_fps_64"]
+    for name, num, den in (("batched_over_floor", "batched_fps_64", "floor_fps"),
+                           ("batched_over_naive", "batched_fps_64", "naive_fps"),
+                           ("collector_over_floor", "collector_fps_64", "floor_fps")):
+        res[name] = statistics.median(r[num] / r[den] for r in runs)
     # PPO: the paper's 16 envs with the default evaluation cadence, 50 iterations (one
-    # evaluation at the end: the default eval.every); torch threads as configured.
+    # evaluation at the end: the default eval.every); torch threads as configured; median of
+    # the rounds.
     iters = 3 if q else 50
-    res["ppo_fps"], res["ppo_fps_no_eval"] = ppo_fps(iters, *(["eval.every=0"] if q else []))
+    ppo = [ppo_fps(iters, *(["eval.every=0"] if q else [])) for _ in range(k)]
+    res["ppo_fps"] = statistics.median(p[0] for p in ppo)
+    res["ppo_fps_no_eval"] = statistics.median(p[1] for p in ppo)
     short = 3 if q else 12
     res["ppo_fps_torchrl_collector"] = ppo_fps(short, "eval.every=0",
                                                "algo.collector=torchrl")[1]
@@ -181,9 +189,6 @@ def main():
     res["rss_mib_16"], res["rss_mib_256"] = rss_child(16), rss_child(256)
     res["rss_envs_mib_16"] = res["rss_mib_16"] - base
     res["rss_envs_mib_256"] = res["rss_mib_256"] - base
-    res["batched_over_floor"] = res["batched_fps"] / res["floor_fps"]
-    res["batched_over_naive"] = res["batched_fps"] / res["naive_fps"]
-    res["collector_over_floor"] = res["collector_fps_64"] / res["floor_fps"]
     res["minutes_for_10M_frames"] = 1e7 / res["ppo_fps"] / 60
     res["machine"] = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     res["repeats"] = k
