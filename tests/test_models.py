@@ -43,3 +43,10 @@ def test_grad_dtype_choice_resolves(name):
     want = {"float32": None, "bfloat16": torch.bfloat16}[name]
     assert resolve_grad_dtype(name, torch.device("cpu")) is want
     assert resolve_grad_dtype("auto", torch.device("cuda")) is None
+
+
+def test_bf16_gradients_without_bias():
+    layer = Linear(8, 4, bias=False)
+    set_grad_dtype(layer, torch.bfloat16)
+    layer(torch.randn(5, 8)).sum().backward()
+    assert layer.weight.grad is not None and layer.weight.grad.dtype == torch.float32

@@ -78,7 +78,7 @@ class _LowPrecisionGrad(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x, weight, bias, dtype):
         ctx.save_for_backward(x, weight)
-        ctx.dtype = dtype
+        ctx.dtype, ctx.has_bias = dtype, bias is not None
         return nn.functional.linear(x, weight, bias)
 
     @staticmethod
@@ -90,7 +90,7 @@ class _LowPrecisionGrad(torch.autograd.Function):
         if ctx.needs_input_grad[0]:
             grad_x = (g_low @ weight.to(ctx.dtype)).to(x.dtype).reshape(x.shape)
         grad_w = (g_low.t() @ x.reshape(-1, x.shape[-1]).to(ctx.dtype)).to(weight.dtype)
-        return grad_x, grad_w, g.sum(0), None
+        return grad_x, grad_w, g.sum(0) if ctx.has_bias else None, None
 
 
 class Linear(nn.Linear):
