@@ -50,3 +50,19 @@ def test_bf16_gradients_without_bias():
     set_grad_dtype(layer, torch.bfloat16)
     layer(torch.randn(5, 8)).sum().backward()
     assert layer.weight.grad is not None and layer.weight.grad.dtype == torch.float32
+
+
+def test_normalizer_follows_its_statistics_through_update_and_load():
+    from lunar_exp.rl.models import ObsNormalizer
+
+    x = torch.randn(64, 5) * 3 + 2
+    a, b = ObsNormalizer(5), ObsNormalizer(5)
+    assert torch.equal(a(x), x)                          # no data yet: identity
+    a.update(x)
+    want = ((x - x.mean(0)) / x.std(0, unbiased=False)).clamp(-10, 10)
+    torch.testing.assert_close(a(x), want, rtol=1e-4, atol=1e-4)
+    a.update(x * 2)                                      # new statistics, new output
+    assert not torch.allclose(a(x), want, atol=1e-2)
+    b(x)
+    b.load_state_dict(a.state_dict())                    # loaded statistics are used at once
+    torch.testing.assert_close(b(x), a(x))

@@ -37,6 +37,18 @@ class ObsNormalizer(nn.Module):
         self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
         self.register_buffer("m2", torch.zeros(size, dtype=torch.float64))
         self.clip, self.eps = clip, eps
+        # (mean, std) in the input's dtype, or None before any data: the policy runs on every
+        # control step, and deriving them from the float64 buffers is half of its small ops.
+        # Dropped whenever the buffers change (update, load_state_dict, .to()).
+        self._cache: dict = {}
+
+    def _load_from_state_dict(self, *args, **kwargs):
+        self._cache.clear()
+        super()._load_from_state_dict(*args, **kwargs)
+
+    def _apply(self, fn, *args, **kwargs):
+        self._cache.clear()
+        return super()._apply(fn, *args, **kwargs)
 
     @torch.no_grad()
     def update(self, x: torch.Tensor):
@@ -47,6 +59,7 @@ class ObsNormalizer(nn.Module):
         self.mean += delta * n / tot
         self.m2 += var * n + delta**2 * self.count * n / tot
         self.count.copy_(tot)
+        self._cache.clear()
 
     @property
     def std(self) -> torch.Tensor:
@@ -54,10 +67,13 @@ class ObsNormalizer(nn.Module):
         return torch.sqrt(var + self.eps)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.count == 0:
+        stats = self._cache.get(x.dtype, False)
+        if stats is False:
+            stats = self._cache[x.dtype] = (self.mean.to(x.dtype), self.std.to(x.dtype)) \
+                if self.count > 0 else None
+        if stats is None:
             return x
-        y = (x - self.mean.to(x.dtype)) / self.std.to(x.dtype)
-        return y.clamp(-self.clip, self.clip)
+        return ((x - stats[0]) / stats[1]).clamp(-self.clip, self.clip)
 
 
 class ObsEncoder(nn.Module):
@@ -169,14 +185,17 @@ class _SampleHead(nn.Module):
     def forward(self, *obs: torch.Tensor):
         loc, scale = self.loc_scale(self.encode(*obs))
         mode = interaction_type() or self.default
+        # Pre-tanh sample x = loc + scale z; log N(x; loc, scale) = -z^2/2 - log(scale) - log(2 pi)/2.
         if mode is InteractionType.RANDOM:
-            x = loc + scale * torch.randn_like(loc)       # pre-tanh sample
+            z = torch.randn_like(loc)
+            x = loc + scale * z
+            log_normal = -0.5 * z * z - scale.log() - self._HALF_LOG_2PI
         elif mode is InteractionType.DETERMINISTIC:
             x = loc                                        # TanhNormal's deterministic sample
+            log_normal = (-scale.log() - self._HALF_LOG_2PI).expand_as(loc)
         else:
             raise NotImplementedError(f"sampling policy: interaction type {mode} is not supported")
-        # log N(x; loc, scale) - log|d tanh/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x))
-        log_normal = -0.5 * ((x - loc) / scale) ** 2 - scale.log() - self._HALF_LOG_2PI
+        # minus log|d tanh/dx|, with log(1 - tanh^2 x) = 2 (log 2 - x - softplus(-2x))
         log_jac = 2.0 * (math.log(2.0) - x - nn.functional.softplus(-2.0 * x))
         return loc, scale, torch.tanh(x), (log_normal - log_jac).sum(-1)
 
