@@ -133,14 +133,15 @@ def test_evaluate_rollout_scores_the_episodes_env_rollout_scores(make_cfg, actor
 
 def test_batched_collector_refuses_a_non_finite_observation(cfg, actor):
     env = BatchedLandingEnv(cfg, 2, seed=0)
-    step = env.logic.step
-
-    def broken(action, sens):
-        r = step(action, sens)
-        r.obs["joint_vel"][1, 3] = float("nan")
-        return r
-
-    env.logic.step = broken
     col = BatchedCollector(env, sampling_policy(actor), 4, 4)
-    with pytest.raises(FloatingPointError, match="non-finite observation 'joint_vel'"):
+    env.reset_all()
+    geometry = env.logic._geometry
+
+    def broken(sig, rows):
+        geo = geometry(sig, rows)
+        geo["obs"]["clearance"] = geo["obs"]["clearance"] * float("nan")
+        return geo
+
+    env.logic._geometry = broken
+    with pytest.raises(FloatingPointError, match="non-finite observation 'clearance'"):
         next(iter(col))

@@ -17,7 +17,7 @@ import torch
 from tensordict import TensorDict
 
 from lunar_exp.config import plain
-from lunar_exp.envs.torchrl_env import LandingEnvBase, check_finite
+from lunar_exp.envs.torchrl_env import LandingEnvBase
 from lunar_exp.sim import episode as E
 from lunar_exp.task.landing import LandingLogic, StepResult
 
@@ -121,7 +121,6 @@ class BatchedLandingEnv(LandingEnvBase):
             sens[diverged] = np.nan
         self.state[:] = state[:, -1]
         r = self.logic.step(action, sens)
-        check_finite(r.obs)
         self._obs = r.obs
         return r
 

@@ -19,14 +19,6 @@ from lunar_exp.task.landing import INFO, OBSERVATIONS
 _DTYPES = {"float": torch.float32, "int": torch.int64, "bool": torch.bool}
 
 
-def check_finite(obs: dict) -> None:
-    for k, v in obs.items():
-        if not np.isfinite(v).all():
-            raise FloatingPointError(
-                f"non-finite observation {k!r}: the physics guard should have ended this "
-                "episode; check env.divergence_velocity and the contact parameters")
-
-
 class LandingEnvBase(EnvBase):
     """Specs and packing shared by the composer and the batched stepper."""
 
@@ -52,7 +44,6 @@ class LandingEnvBase(EnvBase):
             x = torch.as_tensor(np.asarray(x), dtype=dtype)
             return x[0] if squeeze else x
 
-        check_finite(obs)
         out = {k: t(v) for k, v in obs.items()}
         n = next(iter(obs.values())).shape[0]
         out["terms"] = {k: t((terms[k] if terms else np.zeros(n))[:, None]) for k in self._term_names}

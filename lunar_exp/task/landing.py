@@ -185,6 +185,11 @@ class LandingLogic:
             "foot_force": force * contact,   # contact-gated: no force reading in the air
             "peak_acc": np.stack([self.peak_lin[rows], self.peak_ang[rows]], -1),
         }
+        for k, v in obs.items():          # every stepper's observations come from here
+            if not np.isfinite(v).all():
+                raise FloatingPointError(
+                    f"non-finite observation {k!r}: the physics guard should have ended this "
+                    "episode; check env.divergence_velocity and the contact parameters")
         return {k: v.astype(np.float32) for k, v in obs.items()}
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
