@@ -78,6 +78,7 @@ def validate_randomization(rand, where: str = "randomization"):
                 raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
 
+
 COLLECTORS = ("auto", "batched", "torchrl")
 GRAD_DTYPES = ("auto", "bfloat16", "float32")
 

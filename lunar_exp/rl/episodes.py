@@ -5,7 +5,6 @@ feed it [N, T] tensordicts of consecutive steps of N envs; it returns each finis
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from lunar_exp.task.landing import CAUSES
 
