@@ -4,7 +4,6 @@ import json
 
 import pytest
 import torch
-from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lunar_exp.config import compose
