@@ -16,10 +16,12 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lunar_exp.envs.batched import BatchedLandingEnv
+from lunar_exp.envs.torchrl_env import _DTYPES
 from lunar_exp.task.landing import INFO, OBSERVATIONS
 
 
-_NP_DTYPES = {"float": np.float32, "int": np.int64, "bool": bool}
+# The env specs' dtypes (torchrl_env._DTYPES), as numpy dtypes for the buffers.
+_NP_DTYPES = {k: torch.empty(0, dtype=v).numpy().dtype for k, v in _DTYPES.items()}
 
 
 class BatchedCollector:
