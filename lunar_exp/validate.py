@@ -80,7 +80,7 @@ def validate_randomization(rand, where: str = "randomization"):
 
 
 COLLECTORS = ("auto", "batched", "torchrl")
-GRAD_DTYPES = ("auto", "bfloat16", "float32")
+MATMUL_DTYPES = ("auto", "bfloat16", "float32")
 
 
 def validate(cfg) -> None:
@@ -167,8 +167,8 @@ def validate(cfg) -> None:
         if a.frames_per_batch % a.num_envs:
             raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: not a multiple of "
                               f"algo.num_envs={a.num_envs}")
-        if a.grad_dtype not in GRAD_DTYPES:
-            raise ConfigError(f"algo.grad_dtype={a.grad_dtype!r}: allowed {list(GRAD_DTYPES)}")
+        if a.matmul_dtype not in MATMUL_DTYPES:
+            raise ConfigError(f"algo.matmul_dtype={a.matmul_dtype!r}: allowed {list(MATMUL_DTYPES)}")
         if a.collector not in COLLECTORS:
             raise ConfigError(f"algo.collector={a.collector!r}: allowed {list(COLLECTORS)}")
         if a.collector == "batched" and env.backend != "batched":

@@ -101,7 +101,7 @@ def test_ppo_learns_the_same_with_either_collector(tmp_path):
     rows = {}
     for kind in ("batched", "torchrl"):
         cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "eval.every=0",
-                       "checkpoint.every=0", "algo.total_frames=512", "eval.episodes=2",
+                       "checkpoint.every=0", "algo.total_frames=1024", "eval.episodes=2",
                        f"algo.collector={kind}"])
         log = RunLogger(cfg, tmp_path / kind)
         rows[kind] = train(cfg, tmp_path / kind, log, progress=False)

@@ -84,7 +84,7 @@ BAD = [
     ("algo.gamma=1.5", "algo.gamma"),
     ("algo.num_envs=0", "algo.num_envs"),
     ("algo.collector=fast", "algo.collector"),
-    ("algo.grad_dtype=float16", "algo.grad_dtype"),
+    ("algo.matmul_dtype=float16", "algo.matmul_dtype"),
     ("resume=/no/such/file.pt", "resume=/no/such/file.pt"),
     ("wandb.mode=cloud", "wandb.mode"),
 ]

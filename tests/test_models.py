@@ -1,55 +1,78 @@
-"""The actor/critic layers: low-precision gradients leave the forward exact."""
+"""The actor/critic layers: mixed precision approximates float32 and computes one function in
+collection, update and export; the normalizer follows its statistics."""
 import pytest
 import torch
+from torchrl.modules import MLP
 
-from lunar_exp.rl.models import Linear, set_grad_dtype
-
-
-def _grads(layers, x):
-    for p in layers.parameters():
-        p.grad = None
-    y = layers(x)
-    (y ** 2).mean().backward()
-    return y.detach(), [p.grad.clone() for p in layers.parameters()]
+from lunar_exp.rl.models import Linear, resolve_matmul_dtype, set_matmul_dtype
 
 
-def test_bf16_gradients_keep_the_forward_and_approximate_the_gradient():
+def _net():
     torch.manual_seed(0)
-    net = torch.nn.Sequential(Linear(48, 256), torch.nn.ELU(), Linear(256, 12))
-    x = torch.randn(512, 48)
+    return MLP(in_features=48, out_features=12, num_cells=[256, 256],
+               activation_class=torch.nn.ELU, layer_class=Linear)
+
+
+def _grads(net, x):
+    for p in net.parameters():
+        p.grad = None
+    y = net(x)
+    (y ** 2).mean().backward()
+    return y.detach(), [p.grad.clone() for p in net.parameters()]
+
+
+def test_bf16_hidden_layers_approximate_float32():
+    net, x = _net(), torch.randn(512, 48)
     y32, g32 = _grads(net, x)
-    set_grad_dtype(net, torch.bfloat16)
+    set_matmul_dtype(net, torch.bfloat16)
+    layers = [m for m in net.modules() if isinstance(m, Linear)]
+    assert [m.compute_dtype for m in layers] == [torch.bfloat16, torch.bfloat16, None]
     y16, g16 = _grads(net, x)
-    assert torch.equal(y16, y32)                          # forward untouched: exact losses
+    assert y16.dtype == torch.float32 and not torch.equal(y16, y32)   # really the bf16 path
+    assert (y16 - y32).norm() / y32.norm() < 2e-2
     for a, b in zip(g16, g32):
         assert a.dtype == torch.float32
-        assert a.ndim == 1 or not torch.equal(a, b)       # weights: really the bf16 path
-        assert (a - b).norm() / b.norm() < 2e-2
+        assert (a - b).norm() / b.norm() < 3e-2
 
 
-def test_bf16_gradients_only_while_training_with_grad():
-    layer = Linear(8, 4)
-    set_grad_dtype(layer, torch.bfloat16)
-    x = torch.randn(3, 8, requires_grad=True)
-    assert layer(x).grad_fn.__class__.__name__ != "AddmmBackward0"
-    layer.eval()                                          # export and evaluation: plain linear
-    assert layer(x).grad_fn.__class__.__name__ == "AddmmBackward0"
-    torch.jit.trace(layer, torch.zeros(2, 8))
+def test_collection_and_update_compute_the_same_function():
+    net, x = _net(), torch.randn(64, 48)
+    set_matmul_dtype(net, torch.bfloat16)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    for _ in range(2):
+        with torch.no_grad():
+            collected = net(x)                  # rounded weights cached between calls
+        trained = net(x)                        # with grad: rounded afresh
+        assert torch.equal(collected, trained.detach())
+        trained.square().mean().backward()
+        opt.step()                              # in place: the cache must notice
+    with torch.no_grad():
+        assert torch.equal(net(x), net(x))
+
+
+def test_mixed_layers_trace_for_export():
+    net = _net()
+    set_matmul_dtype(net, torch.bfloat16)
+    traced = torch.jit.trace(net.eval(), torch.zeros(2, 48))
+    x = torch.randn(5, 48)
+    with torch.no_grad():
+        assert torch.equal(traced(x), net(x))
 
 
 @pytest.mark.parametrize("name", ["float32", "bfloat16"])
-def test_grad_dtype_choice_resolves(name):
-    from lunar_exp.rl.ppo import resolve_grad_dtype
+def test_matmul_dtype_choice_resolves(name):
     want = {"float32": None, "bfloat16": torch.bfloat16}[name]
-    assert resolve_grad_dtype(name, torch.device("cpu")) is want
-    assert resolve_grad_dtype("auto", torch.device("cuda")) is None
+    assert resolve_matmul_dtype(name, "cpu") is want
+    assert resolve_matmul_dtype("auto", "cuda") is None
 
 
-def test_bf16_gradients_without_bias():
+def test_bf16_layer_without_bias():
     layer = Linear(8, 4, bias=False)
-    set_grad_dtype(layer, torch.bfloat16)
-    layer(torch.randn(5, 8)).sum().backward()
+    layer.compute_dtype = torch.bfloat16
+    layer(torch.randn(5, 8)).float().sum().backward()
     assert layer.weight.grad is not None and layer.weight.grad.dtype == torch.float32
+    with torch.no_grad():
+        assert layer(torch.randn(5, 8)).dtype == torch.bfloat16
 
 
 def test_normalizer_follows_its_statistics_through_update_and_load():

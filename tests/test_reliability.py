@@ -29,7 +29,7 @@ def test_same_seed_same_metrics(tmp_path):
     assert rows[0] == rows[1] and len(rows[0]) == 2
     run(compose(TINY + ["seed=1"]), tmp_path / "c", progress=False)
     other = [json.loads(l) for l in open(tmp_path / "c" / "metrics.jsonl")]
-    assert other[0]["loss/critic"] != rows[0][0]["loss/critic"]
+    assert other[-1]["loss/critic"] != rows[0][-1]["loss/critic"]
 
 
 def test_new_run_never_overwrites_an_old_one(tmp_path):
@@ -102,7 +102,7 @@ def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
 
     def flaky(*a, **k):
         calls["n"] += 1
-        if calls["n"] == 2:
+        if calls["n"] == 1:         # iteration 2: iteration 1 only seeds the normalizer
             raise RuntimeError("simulated crash")
         return real(*a, **k)
 

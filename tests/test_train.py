@@ -38,6 +38,9 @@ def test_two_iterations_change_parameters_and_normalizer(trained):
     assert not all(torch.equal(v, ck["critic"][k]) for k, v in critic0.state_dict().items())
     norm_count = [v for k, v in final.items() if k.endswith("normalizer.count")][0]
     assert norm_count.item() == 1024       # statistics of both collected batches
+    rows = [json.loads(l) for l in open(d / "metrics.jsonl")]
+    # The first batch seeds the normalizer and is not trained on; the second is.
+    assert "loss/objective" not in rows[0] and "loss/objective" in rows[1]
 
 
 def test_checkpoint_restores_actor_and_normalizer(trained):

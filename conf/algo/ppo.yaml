@@ -22,7 +22,8 @@ normalize_advantage: true
 collect_threads: 1          # torch threads while collecting (the update uses the top-level threads)
 collector: auto             # auto: the fast BatchedCollector on env.backend=batched, torchrl's
                             # Collector otherwise | batched | torchrl (same batches, slower)
-grad_dtype: auto            # dtype of the backward's matmuls; forward and losses stay float32:
-                            # auto (bfloat16 on a CPU with native bf16, else float32) | bfloat16 | float32
+matmul_dtype: auto          # the hidden layers' matmuls, forward and backward (mixed precision;
+                            # outputs, losses, ratios and Adam float32): auto (bfloat16 on a CPU
+                            # with native bf16, else float32, e.g. CUDA) | bfloat16 | float32
 recompute_advantage: false  # false: GAE once per batch (as SB3, CleanRL); true: before every
                             # epoch with the critic of that epoch (torchrl's PPO examples)

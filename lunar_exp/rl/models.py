@@ -87,46 +87,59 @@ class ObsEncoder(nn.Module):
         return self.normalizer(torch.cat(obs, -1))
 
 
-class _LowPrecisionGrad(torch.autograd.Function):
-    """y = x W^T + b in float32; the backward's two matmuls in `dtype`, accumulated and
-    returned as float32."""
-
-    @staticmethod
-    def forward(ctx, x, weight, bias, dtype):
-        ctx.save_for_backward(x, weight)
-        ctx.dtype, ctx.has_bias = dtype, bias is not None
-        return nn.functional.linear(x, weight, bias)
-
-    @staticmethod
-    def backward(ctx, grad):
-        x, weight = ctx.saved_tensors
-        g = grad.reshape(-1, grad.shape[-1])
-        g_low = g.to(ctx.dtype)
-        grad_x = None
-        if ctx.needs_input_grad[0]:
-            grad_x = (g_low @ weight.to(ctx.dtype)).to(x.dtype).reshape(x.shape)
-        grad_w = (g_low.t() @ x.reshape(-1, x.shape[-1]).to(ctx.dtype)).to(weight.dtype)
-        return grad_x, grad_w, g.sum(0) if ctx.has_bias else None, None
-
-
 class Linear(nn.Linear):
-    """nn.Linear whose backward may run in a lower precision (`grad_dtype`, set by the trainer
-    from algo.grad_dtype). The forward, so every loss, probability ratio and value, stays
-    float32; only the gradients carry bfloat16's ~3 significant digits (each minibatch's own
-    sampling noise is far larger). On a CPU with native bf16 (AMX) it halves a PPO epoch."""
+    """nn.Linear that may compute in a lower precision, `compute_dtype` (set by
+    `set_matmul_dtype` from algo.matmul_dtype): input, weight and bias are rounded to it, the
+    matmul kernel accumulates in float32 and rounds its output to it, and autograd runs the
+    backward's matmuls in it and hands float32 gradients to the float32 weights (the usual
+    mixed precision of GPU training). The same computation serves collection, the update and
+    evaluation, so the log-probabilities a batch was collected with are the ones the update's
+    first epoch recomputes. Without compute_dtype it is nn.Linear, taking any float input."""
 
-    grad_dtype: torch.dtype | None = None
+    compute_dtype: torch.dtype | None = None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.grad_dtype is None or not self.training or not torch.is_grad_enabled():
-            return super().forward(x)
-        return _LowPrecisionGrad.apply(x, self.weight, self.bias, self.grad_dtype)
+        dt = self.compute_dtype
+        if dt is None:
+            return nn.functional.linear(x.to(self.weight.dtype), self.weight, self.bias)
+        if torch.is_grad_enabled() or torch.jit.is_tracing():   # a trace keeps the casts
+            weight, bias = self.weight.to(dt), None if self.bias is None else self.bias.to(dt)
+        else:
+            weight, bias = self._rounded(dt)
+        return nn.functional.linear(x.to(dt), weight, bias)
+
+    def _rounded(self, dt):
+        """The parameters in dt, reused while they are unchanged: collection calls the policy
+        on every control step with the same weights (an in-place update, e.g. the optimizer's
+        step or load_state_dict, bumps a tensor's version)."""
+        params = (self.weight,) if self.bias is None else (self.weight, self.bias)
+        key = (dt, *((p.data_ptr(), p._version) for p in params))
+        cached = self.__dict__.get("_rounded_cache")
+        if cached is None or cached[0] != key:
+            low = [p.detach().to(dt) for p in params]
+            cached = self.__dict__["_rounded_cache"] = (key, low[0], low[1] if len(low) > 1 else None)
+        return cached[1], cached[2]
 
 
-def set_grad_dtype(module: nn.Module, dtype: torch.dtype | None) -> None:
-    for m in module.modules():
-        if isinstance(m, Linear):
-            m.grad_dtype = dtype
+def set_matmul_dtype(module: nn.Module, dtype: torch.dtype | None) -> None:
+    """Every MLP inside `module` computes its hidden layers in `dtype` (None: float32). The
+    output layers stay float32: they are small, and the action mean and value come out in
+    full precision."""
+    for net in module.modules():
+        if isinstance(net, MLP):
+            layers = [m for m in net.modules() if isinstance(m, Linear)]
+            for i, m in enumerate(layers):
+                m.compute_dtype = dtype if i < len(layers) - 1 else None
+
+
+def resolve_matmul_dtype(name: str, device) -> torch.dtype | None:
+    """algo.matmul_dtype -> the hidden layers' compute dtype (None: float32). auto: bfloat16
+    on a CPU that has it natively (emulated it would be slower), float32 otherwise (CUDA, as
+    the paper)."""
+    device = torch.device(device)
+    if name == "auto":
+        name = "bfloat16" if device.type == "cpu" and native_bf16() else "float32"
+    return None if name == "float32" else getattr(torch, name)
 
 
 def native_bf16() -> bool:
@@ -137,9 +150,10 @@ def native_bf16() -> bool:
         return False
 
 
-def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
-    """-> (actor, critic, normalizer). The actor is a bounded TanhNormal policy whose mode at
-    initialization is ~0: the untrained policy is the nominal posture."""
+def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"):
+    """-> (actor, critic, normalizer) on `device`. The actor is a bounded TanhNormal policy
+    whose mode at initialization is ~0: the untrained policy is the nominal posture. The
+    hidden layers compute in algo.matmul_dtype (configs from before it existed: float32)."""
     norm = ObsNormalizer(n_obs)
     act = _ACT[algo_cfg.activation]
     encode = TensorDictModule(ObsEncoder(norm), in_keys=list(OBS_KEYS), out_keys=["obs_vec"])
@@ -160,6 +174,10 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS):
     value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
                     activation_class=act, layer_class=Linear)
     critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
+    actor, critic = actor.to(device), critic.to(device)
+    dtype = resolve_matmul_dtype(algo_cfg.get("matmul_dtype", "float32"), device)
+    set_matmul_dtype(actor, dtype)
+    set_matmul_dtype(critic, dtype)
     return actor, critic, norm
 
 

@@ -22,17 +22,8 @@ from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.collect import BatchedCollector, evaluate_rollout
 from lunar_exp.rl.episodes import EpisodeTracker, first_episodes, summarize
-from lunar_exp.rl.models import (OBS_KEYS, build_actor_critic, native_bf16, obs_size,
-                                  sampling_policy, set_grad_dtype)
+from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size, sampling_policy
 from lunar_exp.sim.names import N_JOINTS
-
-
-def resolve_grad_dtype(name: str, device: torch.device):
-    """algo.grad_dtype -> the dtype of the backward's matmuls (None: float32). auto: bfloat16
-    on a CPU that has it natively (emulated it would be slower), float32 otherwise."""
-    if name == "auto":
-        name = "bfloat16" if device.type == "cpu" and native_bf16() else "float32"
-    return None if name == "float32" else getattr(torch, name)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -134,11 +125,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     eval_seed = cfg.seed + 1_000_003
     eval_env = make_env(cfg, cfg.eval.episodes, seed=eval_seed, randomization=eval_rand)
     term_names = list(env.observation_spec["terms"].keys())
-    actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec))
-    actor, critic = actor.to(device), critic.to(device)
-    grad_dtype = resolve_grad_dtype(algo.grad_dtype, device)
-    set_grad_dtype(actor, grad_dtype)
-    set_grad_dtype(critic, grad_dtype)
+    actor, critic, norm = build_actor_critic(algo, obs_size(env.observation_spec), device=device)
     loss_fn = ClipPPOLoss(actor, critic, clip_epsilon=algo.clip_epsilon,
                           entropy_bonus=algo.entropy_coef > 0, entropy_coeff=algo.entropy_coef,
                           critic_coeff=algo.value_coef, loss_critic_type="l2",
@@ -184,10 +171,16 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             # PPO sees rewards times algo.reward_scale (value targets of order 1); every logged
             # return is in the reward's own units.
             data.set(("next", "reward"), data.get(("next", "reward")) * algo.reward_scale)
-            torch.set_num_threads(cfg.threads)
-            stats = _ppo_update(data, loss_fn, gae, optim, algo, actor, critic)
-            torch.set_num_threads(algo.collect_threads)
-            frames += data.numel()     # counted once trained on: a checkpoint never skips a batch
+            if norm.count > 0:
+                torch.set_num_threads(cfg.threads)
+                stats = _ppo_update(data, loss_fn, gae, optim, algo, actor, critic)
+                torch.set_num_threads(algo.collect_threads)
+            else:
+                # A fresh run's first batch only seeds the normalizer (no loss rows): it was
+                # collected on raw observations (forces in newtons), and one Adam step on
+                # those moved the policy by an approximate KL of ~200, unlike any later update.
+                stats = {}
+            frames += data.numel()     # counted once used: a checkpoint never skips a batch
             iteration += 1
             # Normalizer statistics advance after the update: the update saw the same
             # normalization the batch was collected with.
@@ -235,19 +228,21 @@ def _ppo_update(data: TensorDict, loss_fn, gae, optim, algo, actor, critic) -> d
     # The gradient-norm limit applies to each network on its own: a joint clip would let the
     # critic's large early gradients shrink the actor's step to nothing.
     groups = [list(actor.parameters()), list(critic.parameters())]
-    flat = data.reshape(-1)
-    n = flat.numel()
+    n = data.numel()
     mb = min(int(algo.minibatch_size), n)
     logs, epochs_done, stopped_early = [], 0, False
     for epoch in range(int(algo.epochs)):
         if epoch == 0 or algo.recompute_advantage:
             with torch.no_grad():
                 gae(data)
-        flat = data.reshape(-1)
-        perm = torch.randperm(n)
+            # Once GAE has run, the loss reads only root entries: the minibatches leave the
+            # next-step entries (54 of the 71 collected) out of the shuffle.
+            flat = data.reshape(-1).exclude("next", "collector")
+        # One minibatch of the whole batch: the loss is a mean, so shuffling it changes nothing.
+        perm = torch.randperm(n) if mb < n else None
         kls = []
         for i in range(0, n - mb + 1, mb):
-            batch = flat[perm[i:i + mb]]
+            batch = flat if perm is None else flat[perm[i:i + mb]]
             out = loss_fn(batch)
             loss = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
             optim.zero_grad()
