@@ -185,12 +185,14 @@ class LandingLogic:
             "foot_force": force * contact,   # contact-gated: no force reading in the air
             "peak_acc": np.stack([self.peak_lin[rows], self.peak_ang[rows]], -1),
         }
-        for k, v in obs.items():          # every stepper's observations come from here
-            if not np.isfinite(v).all():
-                raise FloatingPointError(
-                    f"non-finite observation {k!r}: the physics guard should have ended this "
-                    "episode; check env.divergence_velocity and the contact parameters")
-        return {k: v.astype(np.float32) for k, v in obs.items()}
+        obs = {k: v.astype(np.float32) for k, v in obs.items()}
+        # Every stepper's observations come from here; one check of all of them per step.
+        if not np.isfinite(np.concatenate(list(obs.values()), -1)).all():
+            bad = [k for k, v in obs.items() if not np.isfinite(v).all()]
+            raise FloatingPointError(
+                f"non-finite observation {bad[0]!r}: the physics guard should have ended this "
+                "episode; check env.divergence_velocity and the contact parameters")
+        return obs
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
         """action (B, 12) in [-1, 1] as applied; sensordata (B, S, nsensordata)."""

@@ -7,6 +7,7 @@ Formulas and reasons: docs/formulation.md.
 """
 from __future__ import annotations
 
+import functools
 import inspect
 from dataclasses import dataclass
 
@@ -42,11 +43,16 @@ class StepContext:
     failed: np.ndarray             # bool: terminated by a failure
     succeeded: np.ndarray          # bool
 
+    @functools.cached_property
+    def contact_fraction(self) -> np.ndarray:
+        """Share of feet in contact (B,): once per step for every term that reads it."""
+        return self.contact.mean(-1)
+
 
 def _gate(ctx: StepContext, gated: bool) -> np.ndarray:
     """Contact gate: the fraction of feet in contact. Before touchdown the robot cannot change
     its momentum, so stabilization terms are not charged for it."""
-    return ctx.contact.mean(-1) if gated else 1.0
+    return ctx.contact_fraction if gated else 1.0
 
 
 BARRIER_SHAPES = ("log", "quadratic")
@@ -137,7 +143,7 @@ def action_smoothness(ctx):
 
 
 def contact_ratio(ctx):
-    return ctx.contact.mean(-1)
+    return ctx.contact_fraction
 
 
 def normal_force_variance(ctx):

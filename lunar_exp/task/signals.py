@@ -70,8 +70,10 @@ _FOOT_TORQUE = tuple(N.s_foot_torque(l) for l in N.LEGS)
 
 def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
     """sd: (B, S, nsensordata)."""
-    finite = np.isfinite(sd).all(axis=(1, 2))
-    sd = np.where(np.isfinite(sd), sd, 0.0)
+    ok = np.isfinite(sd)
+    finite = ok.all(axis=(1, 2))
+    if not finite.all():
+        sd = np.where(ok, sd, 0.0)
     last = sd[:, -1]
     g_up = np.array([0.0, 0.0, gravity])  # framelinacc reads +g at rest: remove it
     return Signals(
