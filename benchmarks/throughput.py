@@ -15,7 +15,8 @@
 
 Each collection rate is the median of --repeats rounds, each round measuring every layout once
 back to back; each ratio is the median of its per-round ratios (this VM's speed drifts by ~20 %
-over minutes, so ratios across rounds would mix its phases).
+over minutes, so ratios across rounds would mix its phases). Each PPO round is paired with a
+floor measurement taken just before it (`ppo_rounds`, `ppo_over_floor`).
 Prints a table, then one JSON object as the last line; --out writes that JSON to a file.
 Usage: python benchmarks/throughput.py [--quick] [--out benchmarks/results/throughput.json]
 """
@@ -177,10 +178,18 @@ def main():
     # PPO: the paper's 16 envs with the default evaluation cadence, 50 iterations (one
     # evaluation at the end: the default eval.every); torch threads as configured; median of
     # the rounds.
+    # Each round is preceded by a floor measurement: the pair shows which phase of the VM the
+    # round ran in (the PPO rounds take minutes, the collection rounds above seconds).
     iters = 3 if q else 50
-    ppo = [ppo_fps(iters, *(["eval.every=0"] if q else [])) for _ in range(k)]
+    ppo, floors = [], []
+    for _ in range(k):
+        floors.append(floor_fps(cfg, 64, 2, steps))
+        ppo.append(ppo_fps(iters, *(["eval.every=0"] if q else [])))
     res["ppo_fps"] = statistics.median(p[0] for p in ppo)
     res["ppo_fps_no_eval"] = statistics.median(p[1] for p in ppo)
+    res["ppo_rounds"] = [{"floor_fps": round(f, 1), "ppo_fps": round(p[0], 1)}
+                         for f, p in zip(floors, ppo)]
+    res["ppo_over_floor"] = statistics.median(p[0] / f for f, p in zip(floors, ppo))
     short = 3 if q else 12
     res["ppo_fps_torchrl_collector"] = ppo_fps(short, "eval.every=0",
                                                "algo.collector=torchrl")[1]
@@ -212,6 +221,9 @@ def main():
           f"{res['batched_over_naive']:.1f}   torchrl Collector / floor = "
           f"{res['collector_over_floor']:.2f}   10 M PPO frames: "
           f"{res['minutes_for_10M_frames']:.0f} min")
+    print("PPO rounds (frames/s, the floor just before): " + ", ".join(
+        f"{r['ppo_fps']:.0f} ({r['floor_fps']:.0f})" for r in res["ppo_rounds"]) +
+        f"; PPO / floor = {res['ppo_over_floor']:.2f}")
     line = json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in res.items()})
     if args.out:
         with open(args.out, "w") as f:
