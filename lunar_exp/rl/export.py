@@ -2,7 +2,8 @@
 
 The file runs with plain torch (no lunar_exp, no torchrl): normalizer, MLP and the bounded
 deterministic action (tanh of the mean) are all inside it; the observation layout is stored
-in the file's extra files as JSON."""
+in the file's extra files as JSON. The hidden layers keep the precision they were trained and
+evaluated in (algo.matmul_dtype), so the file computes the evaluated policy."""
 from __future__ import annotations
 
 import json
