@@ -100,9 +100,11 @@ def test_ppo_learns_the_same_with_either_collector(tmp_path):
 
     rows = {}
     for kind in ("batched", "torchrl"):
+        # One minibatch of the whole batch, as the paper's table (the smoke preset's two
+        # minibatches are covered by test_train).
         cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "eval.every=0",
                        "checkpoint.every=0", "algo.total_frames=1024", "eval.episodes=2",
-                       f"algo.collector={kind}"])
+                       "algo.minibatch_size=512", f"algo.collector={kind}"])
         log = RunLogger(cfg, tmp_path / kind)
         rows[kind] = train(cfg, tmp_path / kind, log, progress=False)
         log.close()
