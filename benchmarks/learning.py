@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import matplotlib
+from omegaconf import OmegaConf
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -44,6 +45,14 @@ def curve(rows, out_png: Path):
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
+
+
+def train_command(run_dir: Path) -> str:
+    """The command line that trained run_dir, from Hydra's record of its overrides."""
+    f = run_dir / ".hydra" / "overrides.yaml"
+    overrides = OmegaConf.load(f) if f.is_file() else []
+    shown = [o for o in overrides if not str(o).startswith("hydra.")]
+    return " ".join(["python -m lunar_exp.train", *map(str, shown)])
 
 
 def main():
@@ -92,7 +101,7 @@ def main():
           f"Training: {train_info['frames']} frames, {train_info['iterations']} iterations, "
           f"{'-' if wall is None else f'{wall / 60:.0f} min'} wall, "
           f"{train_info['fps_total'] or 0:.0f} frames/s on this machine (2 CPU cores); "
-          f"the paper's PPO table, `+experiment=tc3`. Evaluation: {args.episodes} episodes each, "
+          f"the paper's PPO table, `{train_command(run_dir)}`. Evaluation: {args.episodes} episodes each, "
           f"same seeds, deterministic policy, checkpoint `{args.checkpoint}`.\n\n"
           f"Learned beats nominal on episode-peak linear acceleration: "
           f"**{verdict['peak_lin_acc_better']}**; on success rate: **{verdict['success_rate_better']}**.\n\n"
