@@ -86,6 +86,26 @@ def test_batched_collector_yields_the_collector_batches(make_cfg, actor):
     assert ref[1]["collector", "traj_ids"].max() > 3     # new trajectories were numbered
 
 
+def test_update_recomputes_the_log_probs_the_batch_was_collected_with(cfg, actor):
+    # Collection calls the actor on one step of the envs at a time, the update on the whole
+    # batch at once; in the training precision (algo.matmul_dtype) both must give the same
+    # log-probabilities, or the first epoch's ratios would not start at 1.
+    env = BatchedLandingEnv(cfg, 4, seed=0)
+    batch = BatchedCollector(env, sampling_policy(actor), 64, 64).rollout(16).reshape(-1)
+    key = actor.module[1].log_prob_key
+    with torch.no_grad():
+        params = actor.module[0](batch.clone())
+        again = actor.get_dist(batch.clone()).log_prob(batch["action"])
+    torch.testing.assert_close(params["loc"], batch["loc"], rtol=0, atol=1e-6)
+    torch.testing.assert_close(params["scale"], batch["scale"], rtol=0, atol=0)
+    # torchrl's TanhNormal recovers the pre-tanh sample from the float32 action by atanh,
+    # which loses digits within ~1e-4 of the bounds (in float32 as well): compare the rest.
+    inner = batch["action"].abs().amax(-1) < 0.999
+    assert inner.sum() > 10
+    assert (again - batch[key])[inner].abs().max() < 1e-4
+    env.close()
+
+
 def test_batched_collector_rejects_a_ragged_batch(cfg, actor):
     env = BatchedLandingEnv(cfg, 3, seed=0)
     with pytest.raises(ValueError, match="frames_per_batch=10 is not a multiple of num_envs=3"):
