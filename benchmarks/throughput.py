@@ -14,7 +14,7 @@
               same minus a process that imported the same modules (what the envs add)
 
 Each collection rate is the median of --repeats rounds, each round measuring every layout once
-back to back; each ratio is the median of its per-round ratios (this VM's speed drifts by ~20 %
+back to back; each ratio is the median of its per-round ratios (this VM's speed drifts by 20-40 %
 over minutes, so ratios across rounds would mix its phases). Each PPO round is paired with a
 floor measurement taken just before it (`ppo_rounds`, `ppo_over_floor`).
 Prints a table, then one JSON object as the last line; --out writes that JSON to a file.
