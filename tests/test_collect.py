@@ -86,23 +86,40 @@ def test_batched_collector_yields_the_collector_batches(make_cfg, actor):
     assert ref[1]["collector", "traj_ids"].max() > 3     # new trajectories were numbered
 
 
-def test_update_recomputes_the_log_probs_the_batch_was_collected_with(cfg, actor):
+@pytest.mark.parametrize("matmul_dtype", ["float32", "bfloat16"])
+def test_update_recomputes_the_log_probs_the_batch_was_collected_with(make_cfg, matmul_dtype):
     # Collection calls the actor on one step of the envs at a time, the update on the whole
-    # batch at once; in the training precision (algo.matmul_dtype) both must give the same
-    # log-probabilities, or the first epoch's ratios would not start at 1.
+    # batch at once; both must compute the same function, or the first epoch's PPO ratios
+    # would not start at 1. In float32 that holds to float32 rounding (the kernels' summation
+    # order depends on the batch size: ~2e-6 here). bfloat16 kernels are not
+    # batch-invariant on every CPU (AMX picks another blocking for a batch of 4 than of 64:
+    # action means differ by ~1e-4 on one Xeon, bit-equal on another), so there the test asks
+    # what PPO needs: ratios within 1 % of 1, far inside the 0.2 clip range.
+    cfg = make_cfg(f"algo.matmul_dtype={matmul_dtype}")
+    torch.manual_seed(0)
+    actor, _, norm = build_actor_critic(cfg.algo, obs_size())
+    norm.update(torch.randn(64, obs_size()) * 3 + 1)
+    with torch.no_grad():
+        for p in actor.parameters():
+            p.add_(0.05 * torch.randn_like(p))
     env = BatchedLandingEnv(cfg, 4, seed=0)
     batch = BatchedCollector(env, sampling_policy(actor), 64, 64).rollout(16).reshape(-1)
     key = actor.module[1].log_prob_key
     with torch.no_grad():
         params = actor.module[0](batch.clone())
         again = actor.get_dist(batch.clone()).log_prob(batch["action"])
-    torch.testing.assert_close(params["loc"], batch["loc"], rtol=0, atol=1e-6)
     torch.testing.assert_close(params["scale"], batch["scale"], rtol=0, atol=0)
     # torchrl's TanhNormal recovers the pre-tanh sample from the float32 action by atanh,
     # which loses digits within ~1e-4 of the bounds (in float32 as well): compare the rest.
     inner = batch["action"].abs().amax(-1) < 0.999
     assert inner.sum() > 10
-    assert (again - batch[key])[inner].abs().max() < 1e-4
+    if matmul_dtype == "float32":
+        torch.testing.assert_close(params["loc"], batch["loc"], rtol=0, atol=2e-5)
+        assert (again - batch[key])[inner].abs().max() < 1e-4
+    else:
+        assert (params["loc"] - batch["loc"]).abs().max() < 2e-3
+        ratio = (again - batch[key])[inner].exp()
+        assert (ratio - 1).abs().max() < 0.01
     env.close()
 
 
