@@ -18,6 +18,8 @@ eval:
   every: 50                   # iterations between evaluations (0: only at the end); one costs
                               # about as much as 3 iterations (16 episodes of up to 400 steps)
   episodes: 16
+  seed: 0                     # the evaluation episodes' stream: every run (any seed) of a
+                              # sweep scores the same fixed episodes (lunar_exp/seeding.py)
 checkpoint:
   every: 25                   # iterations between periodic checkpoints
 wandb:

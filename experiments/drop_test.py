@@ -28,7 +28,7 @@ def drop(v: float, slope: float, extra=()) -> dict:
                    *extra])
     env = make_composer_env(cfg, seed=0)
     ts = env.reset()
-    layout = env.task.layout
+    layout = env.task.compiled.layout
     forces, infos, success_step = [], [], None
     while not ts.last():
         ts = env.step(np.zeros(12))

@@ -33,3 +33,9 @@ def plain(node) -> Plain:
             return Plain({k: conv(v) for k, v in x.items()})
         return [conv(v) for v in x] if isinstance(x, list) else x
     return conv(OmegaConf.to_container(node, resolve=True))
+
+
+def substeps(env_cfg) -> int:
+    """Physics steps per control step (validation refuses a control step that is not a whole
+    multiple of the physics step)."""
+    return round(env_cfg.control_timestep / env_cfg.physics_timestep)

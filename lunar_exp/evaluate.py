@@ -16,43 +16,24 @@ from omegaconf import DictConfig
 from lunar_exp.validate import ConfigError, validate
 
 MAX_BATCH = 64
-TABLE = [  # (metric, label, format)
-    ("episodes", "episodes", "{:.0f}"), ("success_rate", "success rate", "{:.2f}"),
-    ("return", "evaluation return", "{:.1f}"), ("length", "episode length (steps)", "{:.0f}"),
-    ("peak_lin_acc", "episode-peak linear acc (m/s^2)", "{:.3f}"),
-    ("peak_ang_acc", "episode-peak angular acc (rad/s^2)", "{:.3f}"),
-    ("mean_step_lin_acc", "mean step-peak linear acc (m/s^2)", "{:.3f}"),
-    ("mean_step_ang_acc", "mean step-peak angular acc (rad/s^2)", "{:.3f}"),
-    ("min_base_height", "minimum base height (m)", "{:.3f}"),
-    ("min_clearance", "minimum clearance (m)", "{:.3f}"),
-    ("compression", "maximum compression (m)", "{:.3f}"),
-    ("max_ang_vel", "max angular velocity norm (rad/s)", "{:.3f}"),
-    ("max_abs_roll", "max abs roll (deg)", "{:.2f}"), ("max_abs_pitch", "max abs pitch (deg)", "{:.2f}"),
-]
 
 
 def load_policy(cfg):
     """-> (policy module, description)."""
-    from lunar_exp.rl import checkpoint as ckpt_io
-    from lunar_exp.rl.models import build_actor_critic, obs_size
-    from lunar_exp.rl.ppo import NominalPolicy
+    from lunar_exp.rl.policies import NominalPolicy, checkpoint_policy
 
     if cfg.policy == "nominal":
         return NominalPolicy(), "nominal (zero residual)"
-    ck = ckpt_io.load(cfg.checkpoint, cfg)
-    from omegaconf import OmegaConf
-
-    actor, _, _ = build_actor_critic(OmegaConf.create(ck["config"]["algo"]), obs_size())
-    actor.load_state_dict(ck["actor"])
-    return actor, f"checkpoint {cfg.checkpoint} (frames {ck['frames']})"
+    _, policy, desc = checkpoint_policy(cfg.checkpoint, cfg)
+    return policy, desc
 
 
 def evaluate(cfg, out_dir: Path) -> dict:
     import torch
 
     from lunar_exp.envs.factory import make_env, scenario_randomization
-    from lunar_exp.rl.episodes import summarize
-    from lunar_exp.rl.ppo import evaluate_policy
+    from lunar_exp.rl.policies import evaluate_policy
+    from lunar_exp.task.metrics import summarize
 
     torch.set_num_threads(cfg.threads)
     policy, desc = load_policy(cfg)
@@ -60,9 +41,10 @@ def evaluate(cfg, out_dir: Path) -> dict:
     episodes, rounds = [], math.ceil(cfg.episodes / MAX_BATCH)
     for r in range(rounds):
         n = min(MAX_BATCH, cfg.episodes - r * MAX_BATCH)
-        env = make_env(cfg, n, seed=cfg.seed + 7919 * r, randomization=rand)
-        terms = list(env.observation_spec["terms"].keys())
-        episodes += evaluate_policy(env, policy, n, int(cfg.env.episode_steps), terms)
+        # Episode i of an evaluation is stream i of (seed, "eval"), whatever the round size.
+        env = make_env(cfg, n, seed=cfg.seed, randomization=rand, purpose="eval",
+                       first_stream=r * MAX_BATCH)
+        episodes += evaluate_policy(env, policy, n, int(cfg.env.episode_steps))
         env.close()
     summary = summarize(episodes)
     result = {"policy": desc, "scenario": cfg.scenario.name,
@@ -93,10 +75,12 @@ def _write_new(path: Path, text: str):
 
 def markdown(result: dict, columns: dict | None = None) -> str:
     """A metrics table; `columns` maps column title -> summary (default: this result)."""
+    from lunar_exp.task.metrics import METRICS
+
     columns = columns or {result["policy"]: result["summary"]}
     head = "| metric | " + " | ".join(columns) + " |"
     rows = [head, "|---|" + "---|" * len(columns)]
-    for key, label, fmt in TABLE:
+    for key, label, fmt in (("episodes", "episodes", "{:.0f}"), *METRICS):
         rows.append(f"| {label} | " + " | ".join(
             fmt.format(s[key]) if s.get(key) is not None else "-" for s in columns.values()) + " |")
     causes = sorted({k for s in columns.values() for k in s if k.startswith("cause/")})

@@ -13,12 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-METRICS = [("eval/return", "eval return", "{:.1f}"), ("eval/success_rate", "success rate", "{:.2f}"),
-           ("eval/peak_lin_acc", "peak lin acc (m/s^2)", "{:.3f}"),
-           ("eval/peak_ang_acc", "peak ang acc (rad/s^2)", "{:.3f}"),
-           ("eval/compression", "compression (m)", "{:.3f}"),
-           ("eval/max_abs_pitch", "max abs pitch (deg)", "{:.2f}"),
-           ("train/recent_return", "train return", "{:.1f}")]
+from lunar_exp.task.metrics import METRICS as EPISODE_METRICS
+
+# The report's columns: the last evaluation's episode metrics (lunar_exp.task.metrics), then
+# the training return.
+_SHOWN = ("return", "success_rate", "peak_lin_acc", "peak_ang_acc", "compression", "max_abs_pitch")
+METRICS = [(f"eval/{k}", label, fmt) for k, label, fmt in EPISODE_METRICS if k in _SHOWN] + \
+    [("train/recent_return", "train return", "{:.1f}")]
 
 
 def find_runs(paths) -> list[Path]:

@@ -18,7 +18,7 @@ from lunar_exp.validate import ConfigError, validate
 def run(cfg: DictConfig, run_dir: Path, choices: dict | None = None, group: str | None = None,
         progress: bool = True) -> dict:
     from lunar_exp.rl.logger import RunLogger
-    from lunar_exp.rl.ppo import train
+    from lunar_exp.rl.runner import train
 
     run_dir = Path(run_dir)
     for old in ("metrics.jsonl", "checkpoints"):

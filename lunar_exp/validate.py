@@ -6,6 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig
 
+from lunar_exp.seeding import MAX_SEED
 from lunar_exp.sim import episode as E
 from lunar_exp.task.rewards import RewardFunction
 
@@ -127,7 +128,7 @@ def validate(cfg) -> None:
         if not lo <= q <= hi:
             raise ConfigError(f"robot.nominal_posture_deg.{kind}={q}: outside the joint range "
                               f"[{lo}, {hi}]")
-    from lunar_exp.sim.robot import leg_mass
+    from lunar_exp.sim.robot_params import leg_mass
     if rob.total_mass <= 4 * leg_mass(rob.leg):
         raise ConfigError(f"robot.total_mass={rob.total_mass}: not above the legs' own mass "
                           f"{4 * leg_mass(rob.leg):.1f} kg")
@@ -156,8 +157,15 @@ def validate(cfg) -> None:
         raise ConfigError(str(e)) from None
     validate_randomization(cfg.randomization)
 
+    if "seed" in cfg:
+        _num(cfg, "seed", lo=0, hi=MAX_SEED, integer=True)
+    if "eval" in cfg and "seed" in cfg.eval:
+        _num(cfg, "eval.seed", lo=0, hi=MAX_SEED, integer=True)
     if "algo" in cfg:
         a = cfg.algo
+        from lunar_exp.rl.algorithms import ALGORITHMS
+        if a.get("name") not in ALGORITHMS:
+            raise ConfigError(f"algo.name={a.get('name')!r}: allowed {sorted(ALGORITHMS)}")
         for k in ("frames_per_batch", "minibatch_size", "epochs", "num_envs", "total_frames",
                   "collect_threads"):
             _num(cfg, f"algo.{k}", lo=1, integer=True)

@@ -14,7 +14,7 @@ from lunar_exp.analysis.touchdowns import contact_intervals
 from lunar_exp.config import compose
 from lunar_exp.envs.composer_env import make_composer_env
 from lunar_exp.envs.factory import scenario_randomization
-from lunar_exp.rl.ppo import NominalPolicy
+from lunar_exp.rl.policies import NominalPolicy
 from lunar_exp.sim import names as N
 from lunar_exp.task.landing import split_phases
 
@@ -42,7 +42,7 @@ def synthetic():
     cfg = compose(["scenario=tc1"])
     env = make_composer_env(cfg, seed=0)
     env.reset()
-    layout = env.task.layout
+    layout = env.task.compiled.layout
     S = 10
     sd = np.zeros((3 * S, env.physics.model.nsensordata))
     sd[:, layout.slices[N.S_QUAT]] = [1, 0, 0, 0]

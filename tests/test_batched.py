@@ -12,29 +12,28 @@ KEYS = ("clearance", "support_dir", "velocity_nt", "roll_pitch", "ang_vel", "joi
 
 def test_batched_matches_composer_step_for_step(cfg):
     seed, n = 11, 80
-    actions = torch.as_tensor(np.random.RandomState(0).uniform(-1, 1, (n, 12)), dtype=torch.float32)
-    ref = ComposerLandingEnv(cfg, seed=seed)
-    bat = BatchedLandingEnv(cfg, 3, seed=seed)           # row 0 is seeded like the composer env
+    actions = torch.as_tensor(np.random.RandomState(0).uniform(-1, 1, (n, 3, 12)), dtype=torch.float32)
+    ref = ComposerLandingEnv(cfg, 3, seed=seed)
+    bat = BatchedLandingEnv(cfg, 3, seed=seed)           # the same streams: the same episodes
     tr, tb = ref.reset(), bat.reset()
-    for k in KEYS:
-        torch.testing.assert_close(tb[k][0], tr[k], rtol=0, atol=1e-6)
-    assert not torch.equal(tb["joint_vel"][1], tb["joint_vel"][0]) or \
-        bat.episodes[1].total_mass != bat.episodes[0].total_mass   # other rows: own episodes
+    for k in KEYS + ("observation",):
+        torch.testing.assert_close(tb[k], tr[k], rtol=0, atol=1e-6)
+    assert len({e.total_mass for e in bat.episodes}) == 3    # each row its own episode
     for t in range(n):
         tr = ref.step(tr.set("action", actions[t]))
-        tb = bat.step(tb.set("action", actions[t].expand(3, 12).clone()))
+        tb = bat.step(tb.set("action", actions[t].clone()))
         # Only the solver warm start differs (mujoco.rollout restarts it each call).
         for k in KEYS:
-            torch.testing.assert_close(tb["next", k][0], tr["next", k], rtol=1e-3, atol=2e-3,
+            torch.testing.assert_close(tb["next", k], tr["next", k], rtol=1e-3, atol=2e-3,
                                        msg=f"step {t}, {k}")
-        for name in tr["next", "terms"].keys():
-            torch.testing.assert_close(tb["next", "terms", name][0], tr["next", "terms", name],
-                                       rtol=1e-3, atol=1e-4, msg=f"step {t}, term {name}")
-        torch.testing.assert_close(tb["next", "reward"][0], tr["next", "reward"], rtol=1e-3, atol=1e-4)
+        torch.testing.assert_close(tb["next", "reward_terms"], tr["next", "reward_terms"],
+                                   rtol=1e-3, atol=1e-4, msg=f"step {t}, reward terms")
+        torch.testing.assert_close(tb["next", "reward"], tr["next", "reward"], rtol=1e-3, atol=1e-4)
         for flag in ("done", "terminated", "truncated"):
-            assert tb["next", flag][0].item() == tr["next", flag].item()
-        assert tb["next", "info", "cause"][0].item() == tr["next", "info", "cause"].item()
-        if tr["next", "done"].item():
+            assert torch.equal(tb["next", flag], tr["next", flag])
+        assert torch.equal(bat.diagnostic(tb["next", "diagnostics"], "cause"),
+                           ref.diagnostic(tr["next", "diagnostics"], "cause"))
+        if tr["next", "done"].any():
             break
         tr, tb = step_mdp(tr), step_mdp(tb)
 
@@ -59,7 +58,7 @@ def test_divergence_ends_episode_as_physics_failure(cfg):
     env.state[0, 1 + 7:] = 1e12          # absurd qvel of env 0 in the carried MuJoCo state
     out = env.step(td.set("action", torch.zeros(2, 12)))["next"]
     from lunar_exp.task.landing import CAUSE
-    assert out["info", "cause"][0].item() == CAUSE["physics"]
+    assert env.diagnostic(out["diagnostics"], "cause")[0] == CAUSE["physics"]
     assert out["terminated"][0].item() and not out["terminated"][1].item()
     assert torch.isfinite(out["clearance"]).all()
 

@@ -9,7 +9,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from lunar_exp.envs.batched import BatchedLandingEnv
 from lunar_exp.rl.collect import BatchedCollector
 from lunar_exp.rl.models import build_actor_critic, obs_size, sampling_policy
-from lunar_exp.task.landing import OBSERVATIONS
+from lunar_exp.task import observations as O
 
 
 @pytest.fixture
@@ -25,7 +25,7 @@ def actor(cfg):
 
 def _obs(n=32):
     g = torch.Generator().manual_seed(1)
-    return TensorDict({k: torch.randn(n, d, generator=g) for k, d in OBSERVATIONS.items()}, [n])
+    return TensorDict({"observation": torch.randn(n, O.SIZE, generator=g)}, [n])
 
 
 def test_sampling_policy_draws_what_the_actor_draws(actor):
@@ -76,8 +76,9 @@ def test_batched_collector_yields_the_collector_batches(make_cfg, actor):
     for b_ref, b_fast in zip(ref, fast):
         assert b_fast.batch_size == b_ref.batch_size
         keys = set(b_fast.keys(True, True))
-        # The Collector also carries terms and info over to the root; nothing else differs.
-        extra = {k for k in set(b_ref.keys(True, True)) - keys if k[0] not in ("terms", "info")}
+        # The Collector also carries reward terms and diagnostics over to the root (zeros
+        # after a reset); nothing else differs.
+        extra = set(b_ref.keys(True, True)) - keys - {"reward_terms", "diagnostics"}
         assert not extra and keys <= set(b_ref.keys(True, True))
         for k in keys:
             assert b_fast[k].dtype == b_ref[k].dtype, k
@@ -131,7 +132,7 @@ def test_batched_collector_rejects_a_ragged_batch(cfg, actor):
 def test_ppo_learns_the_same_with_either_collector(tmp_path):
     from lunar_exp.config import compose
     from lunar_exp.rl.logger import RunLogger
-    from lunar_exp.rl.ppo import train
+    from lunar_exp.rl.runner import train
 
     rows = {}
     for kind in ("batched", "torchrl"):
@@ -153,7 +154,7 @@ def test_evaluate_rollout_scores_the_episodes_env_rollout_scores(make_cfg, actor
 
     cfg = make_cfg("env.episode_steps=9")
     env = BatchedLandingEnv(cfg, 3, seed=2)
-    terms = list(env.observation_spec["terms"].keys())
+    terms = env.reward_term_names
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         ref = env.rollout(20, actor, break_when_any_done=False, auto_reset=True)
     env.set_seed(2)
@@ -176,7 +177,7 @@ def test_batched_collector_refuses_a_non_finite_observation(cfg, actor):
 
     def broken(sig, rows):
         geo = geometry(sig, rows)
-        geo["obs"]["clearance"] = geo["obs"]["clearance"] * float("nan")
+        geo.clearance = geo.clearance * float("nan")
         return geo
 
     env.logic._geometry = broken

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from lunar_exp.sim.terrain import terrain_height, tilt_matrix
+from lunar_exp.sim.surface import terrain_height, tilt_matrix
 from lunar_exp.task import geometry as G
 
 NO_ROCKS = np.array([[[0.0, 0.0, -10.0, 0.1]]])

@@ -19,10 +19,10 @@ def logic_at_start(cfg):
     env = make_composer_env(cfg, seed=0)
     env.reset()
     task = env.task
-    logic = LandingLogic(cfg, task.layout, batch=1)
+    logic = LandingLogic(cfg, task.compiled.layout, batch=1)
     sd0 = np.array(env.physics.data.sensordata)
     logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
-    return logic, task.layout, np.tile(sd0, (10, 1))[None]
+    return logic, task.compiled.layout, np.tile(sd0, (10, 1))[None]
 
 
 def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
@@ -92,8 +92,8 @@ def test_torchrl_env_specs_and_done_flags(make_cfg):
     env = ComposerLandingEnv(make_cfg(*TC1, "task.success.terminate=false"), seed=0)
     check_env_specs(env)
     td = env.rollout(500, break_when_any_done=True)
-    assert td.shape[0] == 400
-    assert td["next", "truncated"][-1].item() and not td["next", "terminated"][-1].item()
+    assert td.shape == (1, 400)
+    assert td["next", "truncated"][0, -1].item() and not td["next", "terminated"][0, -1].item()
     assert td["clearance"].dtype == torch.float32
 
 
@@ -105,7 +105,7 @@ def test_seed_reproduces_an_episode(make_cfg):
         env = ComposerLandingEnv(cfg, seed=seed)
         td, steps = env.reset(), []
         for a in actions:
-            td = env.step(td.set("action", torch.as_tensor(a, dtype=torch.float32)))
+            td = env.step(td.set("action", torch.as_tensor(a, dtype=torch.float32)[None]))
             steps.append(td.clone())
             td = step_mdp(td)
         return torch.stack(steps)

@@ -95,10 +95,10 @@ def test_sigterm_checkpoints_and_resume_continues(tmp_path):
 
 
 def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
-    from lunar_exp.rl import ppo
+    from lunar_exp.rl.algorithms.ppo import PPO
 
     calls = {"n": 0}
-    real = ppo._ppo_update
+    real = PPO._ppo_update
 
     def flaky(*a, **k):
         calls["n"] += 1
@@ -106,7 +106,7 @@ def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
             raise RuntimeError("simulated crash")
         return real(*a, **k)
 
-    monkeypatch.setattr(ppo, "_ppo_update", flaky)
+    monkeypatch.setattr(PPO, "_ppo_update", flaky)
     with pytest.raises(RuntimeError, match="simulated crash"):
         run(compose(TINY), tmp_path, progress=False)
     ck = ckpt_io.load(tmp_path / "checkpoints" / "last.pt")

@@ -8,7 +8,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lunar_exp.config import compose
 from lunar_exp.rl import checkpoint as ckpt_io
-from lunar_exp.rl.models import OBS_KEYS, build_actor_critic, obs_size
+from lunar_exp.rl.models import build_actor_critic, obs_size
+from lunar_exp.task import observations as O
 from lunar_exp.train import run
 
 SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "algo.total_frames=1024", "eval.every=0"]
@@ -32,10 +33,11 @@ def test_two_iterations_change_parameters_and_normalizer(trained):
     assert summary["iteration"] == 2 and summary["frames"] == 1024
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
     actor0, critic0, _ = fresh_actor(cfg)
-    init, final = actor0.state_dict(), ck["actor"]
+    assert ck["algorithm"] == "ppo"
+    init, final = actor0.state_dict(), ck["state"]["actor"]
     moved = [k for k in init if "normalizer" not in k and not torch.equal(init[k], final[k])]
     assert moved, "PPO did not change the actor"
-    assert not all(torch.equal(v, ck["critic"][k]) for k, v in critic0.state_dict().items())
+    assert not all(torch.equal(v, ck["state"]["critic"][k]) for k, v in critic0.state_dict().items())
     norm_count = [v for k, v in final.items() if k.endswith("normalizer.count")][0]
     assert norm_count.item() == 1024       # statistics of both collected batches
     rows = [json.loads(l) for l in open(d / "metrics.jsonl")]
@@ -47,9 +49,9 @@ def test_checkpoint_restores_actor_and_normalizer(trained):
     cfg, d, _ = trained
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
     actor, _, norm = fresh_actor(cfg)
-    actor.load_state_dict(ck["actor"])
+    actor.load_state_dict(ck["state"]["actor"])
     assert norm.count.item() > 0
-    saved_mean = [v for k, v in ck["actor"].items() if k.endswith("normalizer.mean")][0]
+    saved_mean = [v for k, v in ck["state"]["actor"].items() if k.endswith("normalizer.mean")][0]
     torch.testing.assert_close(norm.mean, saved_mean)
     assert ck["config"]["algo"]["hidden"] == [64, 64] and ck["git_revision"]
     assert (d / "metrics.jsonl").is_file() and (d / "config.yaml").is_file()
@@ -100,7 +102,7 @@ def test_exported_actor_matches(trained, tmp_path):
     cfg, d, _ = trained
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
     actor, _, _ = fresh_actor(cfg)
-    actor.load_state_dict(ck["actor"])
+    actor.load_state_dict(ck["state"]["actor"])
     path = export_actor(actor, tmp_path / "actor.pt")
     env = make_env(cfg, 5, seed=3)
     td = env.reset()
@@ -109,9 +111,8 @@ def test_exported_actor_matches(trained, tmp_path):
     files = {"layout.json": ""}
     scripted = torch.jit.load(str(path), _extra_files=files)
     layout = json.loads(files["layout.json"])
-    assert [k for k, _ in layout["observations"]] == list(OBS_KEYS)
-    flat = torch.cat([td[k] for k in OBS_KEYS], -1)
-    torch.testing.assert_close(scripted(flat), expected, rtol=1e-5, atol=1e-6)
+    assert [k for k, _ in layout["observations"]] == list(O.LAYOUT)
+    torch.testing.assert_close(scripted(td["observation"]), expected, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.slow

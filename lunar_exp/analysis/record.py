@@ -9,7 +9,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 from lunar_exp.sim import names as N
-from lunar_exp.sim.robot import body_mass
+from lunar_exp.sim.robot_params import body_mass
 from lunar_exp.task.geometry import quat_to_mat
 from lunar_exp.task.signals import SensorLayout
 
@@ -61,7 +61,7 @@ def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=Non
                 break
             td = step_mdp(td)
     info = {k: np.concatenate([i[k] for i in infos]) for k in infos[0]}
-    rec = Recording(layout=task.layout, sensordata=np.concatenate(rows), info=info,
+    rec = Recording(layout=task.compiled.layout, sensordata=np.concatenate(rows), info=info,
                     dt=cfg.env.physics_timestep, substeps=task.logic.substeps,
                     body_mass=body_mass(cfg.robot, task.episode.total_mass),
                     gravity=cfg.env.gravity, gear_ratio=cfg.robot.gear_ratio,

@@ -1,9 +1,10 @@
-"""The fast stepper: N copies of the composer task's compiled model stepped in C threads.
+"""The fast stepper: N copies of the compiled landing model stepped in C threads.
 
-`mujoco.rollout` steps all envs for one control step (the 10 substeps) with the PD targets
-held, and returns every substep's sensordata, so peaks over substeps come for free. Episode
-sampling, model edits and initial states are the composer task's functions; the MDP is the
-same `LandingLogic`, called with a batch of N. Equivalence with the composer path is a test.
+`mujoco.rollout` steps all envs for one control step (the substeps) with the PD targets held,
+and returns every substep's sensordata, so peaks over substeps come for free. The model comes
+from the one builder (lunar_exp.sim.model), the episode start is the composer task's
+(sim.episode.start_episode), and the MDP is the same `LandingLogic`, called with a batch of N.
+Equivalence with the composer path is a test.
 """
 from __future__ import annotations
 
@@ -13,39 +14,33 @@ import os
 import mujoco
 import mujoco.rollout
 import numpy as np
-import torch
-from tensordict import TensorDict
 
 from lunar_exp.config import plain
 from lunar_exp.envs.torchrl_env import LandingEnvBase
 from lunar_exp.sim import episode as E
+from lunar_exp.sim.model import build_model
 from lunar_exp.task.landing import LandingLogic, StepResult
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
 class BatchedLandingEnv(LandingEnvBase):
-    def __init__(self, cfg, num_envs: int, randomization=None, seed: int | None = None,
-                 nthread: int | None = None, device="cpu"):
-        from lunar_exp.envs.composer_env import make_composer_env
-
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        self.cfg = cfg
+    def __init__(self, cfg, num_envs: int, randomization=None, seed: int | None = 0,
+                 nthread: int | None = None, purpose: str = "train", first_stream: int = 0,
+                 device="cpu"):
+        super().__init__(cfg, num_envs, seed, purpose, first_stream, device)
         # Plain copies of what each reset reads (see lunar_exp.config.plain).
         self.rand = plain(randomization if randomization is not None else cfg.randomization)
         self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
-        ref = make_composer_env(cfg)                  # compile exactly the composer model
-        task = ref.task
-        base = ref.physics.model.ptr
-        self.index, self.layout, self.calibration = task.index, task.layout, task.calibration
-        self.models = [copy.deepcopy(base) for _ in range(num_envs)]
-        ref.close()
-        self.N = num_envs
+        compiled = build_model(cfg)
+        self.index, self.layout, self.calibration = compiled.index, compiled.layout, compiled.calibration
+        self.substeps = compiled.substeps
+        self.models = [copy.deepcopy(compiled.model) for _ in range(num_envs)]
         self.nthread = nthread or min(os.cpu_count() or 1, num_envs)
         self.datas = [mujoco.MjData(self.models[0]) for _ in range(self.nthread)]
         self._scratch = mujoco.MjData(self.models[0])
-        self._runner = mujoco.rollout.Rollout(nthread=self.nthread)
-        self.substeps = round(cfg.env.control_timestep / cfg.env.physics_timestep)
+        self._runner = None
+        self._open()
         self.nstate = mujoco.mj_stateSize(self.models[0], _STATE)
         self.state = np.zeros((num_envs, self.nstate))
         self.ctrl = np.zeros((num_envs, 1, self.models[0].nu))
@@ -57,56 +52,50 @@ class BatchedLandingEnv(LandingEnvBase):
         self._make_specs(self.logic.reward_fn.terms)
         self._set_seed(seed)
 
-    # ---- TorchRL -------------------------------------------------------------------------
-    def _set_seed(self, seed: int | None):
-        # Env i draws from RandomState(seed + i): env 0 matches a composer env seeded `seed`.
-        self.rngs = [np.random.RandomState(None if seed is None else seed + i) for i in range(self.N)]
+    def _open(self):
+        # The C thread pool; a closed env (e.g. by a finished torchrl Collector) reopens it.
+        if self._runner is None:
+            self._runner = mujoco.rollout.Rollout(nthread=self.nthread)
+        self.is_closed = False
 
+    # ---- TorchRL -------------------------------------------------------------------------
     def _reset(self, tensordict=None, **kwargs):
-        mask = None if tensordict is None else tensordict.get("_reset", None)
-        rows = np.arange(self.N) if mask is None else \
-            np.flatnonzero(mask.reshape(self.N).cpu().numpy())
+        self._open()
         if self._obs is None:
             self.reset_all()
         else:
-            self.reset_rows(rows)
-        out = self._pack(self._obs)
-        z = torch.zeros(self.N, 1, dtype=torch.bool)
-        out.update(done=z, terminated=z.clone(), truncated=z.clone())
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+            self.reset_rows(self._reset_rows_of(tensordict, self.N))
+        return self._pack(self._obs)
 
-    def _reset_rows(self, rows: np.ndarray) -> dict:
+    def _step(self, tensordict):
+        r = self.advance(tensordict["action"].detach().cpu().numpy())
+        return self._pack(r.obs, r.terms, r.info, r.reward, r.terminated, r.truncated)
+
+    # ---- numpy core (the TorchRL methods above and lunar_exp.rl.collect use it) ----------
+    def _reset_rows(self, rows: np.ndarray) -> np.ndarray:
         d = self._scratch
         sens = np.empty((len(rows), self.models[0].nsensordata))
-        tilts, rocks = [], []
         for k, i in enumerate(rows):
             m = self.models[i]
-            ep = E.sample_episode(self.rand, self._env_cfg, self.rngs[i])
-            E.apply_episode(m, self.index, ep, self._robot_cfg, self._env_cfg.soil.damping_ratio,
-                            self.calibration)
-            E.place_robot(m, d, self.index, ep, self._robot_cfg)
+            ep = E.start_episode(m, d, self.index, self.calibration, self.rand, self._env_cfg,
+                                 self._robot_cfg, self.rngs[i])
             mujoco.mj_getState(m, d, self.state[i], _STATE)
             sens[k] = d.sensordata
             self.ctrl[i, 0] = d.ctrl
             self.episodes[i] = ep
-            tilts.append(ep.tilt)
-            rocks.append(ep.rocks)
-        return self.logic.reset(rows, sens, np.stack(tilts), np.stack(rocks))
+        eps = [self.episodes[i] for i in rows]
+        return self.logic.reset(rows, sens, np.stack([e.tilt for e in eps]),
+                                np.stack([e.rocks for e in eps]))
 
-    def _step(self, tensordict):
-        r = self.advance(tensordict["action"].detach().cpu().numpy())
-        out = self._pack(r.obs, r.terms, r.info)
-        term = torch.as_tensor(r.terminated)[:, None]
-        trunc = torch.as_tensor(r.truncated)[:, None]
-        out.update(reward=torch.as_tensor(r.reward, dtype=torch.float32)[:, None],
-                   done=term | trunc, terminated=term, truncated=trunc)
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
-
-    # ---- numpy core (the TorchRL methods above and lunar_exp.rl.collect use it) ----------
     def advance(self, action: np.ndarray) -> StepResult:
         """One control step of every env: action (N, 12) in [-1, 1] -> the MDP's StepResult.
         Finished envs are not reset here (see reset_rows)."""
-        targets = self.logic.joint_targets(np.asarray(action, dtype=np.float64))
+        if self._runner is None:
+            raise RuntimeError("BatchedLandingEnv: closed; call reset() to reopen it")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.N, self.ctrl.shape[-1]):
+            raise ValueError(f"action of shape {action.shape}: expected ({self.N}, {self.ctrl.shape[-1]})")
+        targets = self.logic.joint_targets(action)
         self.ctrl[:, 0, self.index.actuators] = E.motor_targets(targets, self.index)
         control = np.repeat(self.ctrl, self.substeps, axis=1)   # targets held for the step
         state, sens = self._out_state, self._out_sens
@@ -124,24 +113,24 @@ class BatchedLandingEnv(LandingEnvBase):
         self._obs = r.obs
         return r
 
-    def reset_all(self) -> dict:
-        """Start new episodes in every env; returns their observations."""
+    def reset_all(self) -> np.ndarray:
+        """Start new episodes in every env; returns their observations (N, SIZE)."""
         self._obs = self._reset_rows(np.arange(self.N))
         return self._obs
 
-    def reset_rows(self, rows: np.ndarray) -> dict:
+    def reset_rows(self, rows: np.ndarray) -> np.ndarray:
         """Start new episodes in `rows`; returns the whole batch's current observations."""
         if len(rows):
             obs = self._reset_rows(rows)
-            # A fresh dict of fresh arrays: the last step's arrays were handed out (as tensors
-            # sharing their memory) and hold the terminal observations.
-            self._obs = {k: v.copy() for k, v in self._obs.items()}
-            for k, v in obs.items():
-                self._obs[k][rows] = v
+            # A fresh array: the last step's array was handed out (as tensors sharing its
+            # memory) and holds the terminal observations.
+            self._obs = self._obs.copy()
+            self._obs[rows] = obs
         return self._obs
 
     def close(self, *, raise_if_closed: bool = True):
         if getattr(self, "_runner", None) is not None:
             self._runner.close()
             self._runner = None
+        self._obs = None
         super().close(raise_if_closed=raise_if_closed)

@@ -1,7 +1,9 @@
 """The reference stepper: a dm_control composer Task over the lunar arena and robot.
 
 The task calls the shared MDP (lunar_exp.task.landing) with a batch of one. PD targets are set
-once per control step: MuJoCo's position actuators apply the PD at every physics substep."""
+once per control step: MuJoCo's position actuators apply the PD at every physics substep. The
+observables read the physics: after `physics.forward()` they show the current state (the step
+statistics, the episode peaks and the step's mean foot force, are the task's own state)."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,13 +11,13 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
+from lunar_exp import seeding
 from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
 from lunar_exp.sim import names as N
-from lunar_exp.sim.robot import LunarQuadruped
-from lunar_exp.sim.terrain import LunarTerrain
-from lunar_exp.task.landing import OBSERVATIONS, LandingLogic
-from lunar_exp.task.signals import SensorLayout
+from lunar_exp.sim.model import build_arena, describe
+from lunar_exp.task import observations as O
+from lunar_exp.task.landing import LandingLogic
 
 
 class LandingTask(composer.Task):
@@ -24,21 +26,15 @@ class LandingTask(composer.Task):
         # Plain copies of what each episode start reads (see lunar_exp.config.plain).
         self._rand = plain(randomization if randomization is not None else cfg.randomization)
         self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
-        self._arena = LunarTerrain(cfg.env)
-        self._robot = LunarQuadruped(cfg.robot)
-        self._arena.add_free_entity(self._robot)
+        self._arena = build_arena(cfg)
         self.set_timesteps(control_timestep=cfg.env.control_timestep,
                            physics_timestep=cfg.env.physics_timestep)
-        self._substeps = round(cfg.env.control_timestep / cfg.env.physics_timestep)
-        self.logic = None
-        self.result = None
-        self.episode = None
-        # Zeros until the first episode: composer probes observables for their shapes.
-        self._obs = {k: np.zeros((1, n), np.float32) for k, n in OBSERVATIONS.items()}
+        self.compiled = self.logic = self.result = self.episode = None
+        self._obs_key, self._obs = None, np.zeros((1, O.SIZE), np.float32)
+        self._version = 0            # bumped by every episode start and step of the task state
         self._task_observables = {
-            name: observable.Generic(lambda physics, name=name: self._obs[name][0],
-                                     update_interval=self._substeps)
-            for name in OBSERVATIONS}
+            name: observable.Generic(lambda physics, s=s: self._observe(physics)[0, s])
+            for name, s in O.LAYOUT.items()}
         for obs in self._task_observables.values():
             obs.enabled = True
 
@@ -54,27 +50,35 @@ class LandingTask(composer.Task):
         return specs.BoundedArray((N.N_JOINTS,), np.float64, -1.0, 1.0, name="residual")
 
     def after_compile(self, physics, random_state):
-        model = physics.model.ptr
-        self.index = E.ModelIndex(model)
-        self.layout = SensorLayout(model, self.index.prefix)
-        self.calibration = E.calibrate_contact(model, self._cfg.robot)
-        self.logic = LandingLogic(self._cfg, self.layout, batch=1)
+        self.compiled = describe(physics.model.ptr, self._cfg)
+        self.logic = LandingLogic(self._cfg, self.compiled.layout, batch=1)
+
+    def _observe(self, physics) -> np.ndarray:
+        """(1, SIZE) observations of the current physics state; composer probes observables
+        for their shapes before the first episode, when they read zeros."""
+        if self.episode is None:
+            return self._obs
+        sd = physics.data.sensordata
+        key = (self._version, sd.tobytes())
+        if key != self._obs_key:
+            self._obs = self.logic.observe_now(np.array([0]), np.array(sd)[None])
+            self._obs_key = key
+        return self._obs
 
     def initialize_episode(self, physics, random_state):
-        model, data = physics.model.ptr, physics.data.ptr
-        ep = E.sample_episode(self._rand, self._env_cfg, random_state)
-        E.apply_episode(model, self.index, ep, self._robot_cfg, self._env_cfg.soil.damping_ratio,
-                        self.calibration)
-        E.place_robot(model, data, self.index, ep, self._robot_cfg)
-        self.episode = ep
-        self._obs = self.logic.reset(np.array([0]), np.array(data.sensordata)[None],
-                                     ep.tilt[None], ep.rocks[None])
+        c = self.compiled
+        self.episode = E.start_episode(physics.model.ptr, physics.data.ptr, c.index,
+                                       c.calibration, self._rand, self._env_cfg,
+                                       self._robot_cfg, random_state)
+        self.logic.reset(np.array([0]), np.array(physics.data.sensordata)[None],
+                         self.episode.tilt[None], self.episode.rocks[None])
+        self._version += 1
         self.result = None
 
     def before_step(self, physics, action, random_state):
         self._action = np.asarray(action, dtype=float)[None]
         targets = self.logic.joint_targets(self._action)[0]
-        physics.data.ctrl[self.index.actuators] = E.motor_targets(targets, self.index)
+        physics.data.ctrl[self.compiled.index.actuators] = E.motor_targets(targets, self.compiled.index)
         self._substep_sensors = []
 
     def after_substep(self, physics, random_state):
@@ -83,12 +87,12 @@ class LandingTask(composer.Task):
     def after_step(self, physics, random_state):
         # A PhysicsError may cut the step short (even before its first substep): the missing
         # substeps read NaN, which the MDP reports as cause "physics".
-        sd = np.full((self._substeps, physics.model.nsensordata), np.nan)
+        sd = np.full((self.compiled.substeps, physics.model.nsensordata), np.nan)
         if self._substep_sensors:
             sd[:len(self._substep_sensors)] = self._substep_sensors
         self.last_substep_sensors = sd          # (substeps, nsensordata), for analysis
         self.result = self.logic.step(self._action, sd[None])
-        self._obs = self.result.obs
+        self._version += 1
 
     def get_reward(self, physics):
         return float(self.result.reward[0])
@@ -100,10 +104,15 @@ class LandingTask(composer.Task):
         return 0.0 if self.result.terminated[0] else 1.0
 
 
-def make_composer_env(cfg, randomization=None, seed=None) -> composer.Environment:
+def make_composer_env(cfg, randomization=None, seed: int | None = 0, index: int = 0,
+                      purpose: str = "train") -> composer.Environment:
+    """One composer environment. Its episodes come from the stream (seed, purpose, index) of
+    lunar_exp.seeding: env `index` of a batched env with the same seed draws the same ones.
+    seed=None: fresh entropy."""
     task = LandingTask(cfg, randomization)
+    rng = np.random.RandomState() if seed is None else seeding.stream(seed, index, purpose)
     # The task counts control steps itself (400 exactly); a float time limit could give 401.
-    return composer.Environment(task, time_limit=float("inf"), random_state=seed,
+    return composer.Environment(task, time_limit=float("inf"), random_state=rng,
                                 recompile_mjcf_every_episode=False, legacy_step=False,
                                 strip_singleton_obs_buffer_dim=True,
                                 raise_exception_on_physics_error=False)

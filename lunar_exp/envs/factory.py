@@ -21,21 +21,21 @@ def scenario_randomization(cfg):
     return OmegaConf.create(merged)
 
 
-def make_env(cfg, num_envs: int, seed: int, randomization=None, backend=None):
+def make_env(cfg, num_envs: int, seed: int | None, randomization=None, backend=None,
+             purpose: str = "train", first_stream: int = 0, device="cpu"):
+    """The configured stepper (env.backend, or `backend`) as a TorchRL env of batch size
+    [num_envs]; env i draws its episodes from the stream (seed, purpose, first_stream + i) on
+    either backend (lunar_exp.seeding)."""
     backend = backend or cfg.env.backend
     if backend == "batched":
         from lunar_exp.envs.batched import BatchedLandingEnv
 
         return BatchedLandingEnv(cfg, num_envs, randomization=randomization, seed=seed,
-                                 nthread=cfg.threads)
+                                 nthread=cfg.threads, purpose=purpose,
+                                 first_stream=first_stream, device=device)
     if backend == "composer":
-        from torchrl.envs import SerialEnv
-
         from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 
-        if num_envs == 1:
-            return ComposerLandingEnv(cfg, randomization=randomization, seed=seed)
-        fns = [lambda i=i: ComposerLandingEnv(cfg, randomization=randomization, seed=seed + i)
-               for i in range(num_envs)]
-        return SerialEnv(num_envs, fns)
+        return ComposerLandingEnv(cfg, num_envs, randomization=randomization, seed=seed,
+                                  purpose=purpose, first_stream=first_stream, device=device)
     raise ValueError(f"env.backend={backend!r}: allowed {BACKENDS}")

@@ -1,9 +1,16 @@
 """TorchRL environments over the landing MDP.
 
-Contract (both steppers): observations are float32 entries named as in
-`lunar_exp.task.landing.OBSERVATIONS`; ("terms", name) holds each weighted reward term of the
-step, ("info", name) the diagnostics of `INFO`; `terminated` marks a true end (failure or
-success: no bootstrap), `truncated` the 400-step limit; a non-finite observation is an error.
+Contract (both steppers, batch size [num_envs]):
+  observation      (N, observations.SIZE) float32, the policy's input; its named slices
+                   (`observation_layout`) are also entries of their own: clearance, ...
+  reward           (N, 1) float32, the weighted sum of the reward terms
+  reward_terms     (N, len(reward_term_names)) float32, each weighted term of the step
+  diagnostics      (N, len(diagnostic_names)) float32, per-step diagnostics (phase, cause
+                   code, peaks, ...); drop both with ExcludeTransform("reward_terms", "diagnostics")
+  terminated       a true end (failure, or success when task.success.terminate): no bootstrap
+  truncated        the episode_steps limit
+A non-finite observation is an error. A closed env (torchrl's Collector closes its env when it
+shuts down) reopens on its next reset.
 """
 from __future__ import annotations
 
@@ -13,22 +20,43 @@ from tensordict import TensorDict
 from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from lunar_exp import seeding
 from lunar_exp.sim.names import N_JOINTS
-from lunar_exp.task.landing import INFO, OBSERVATIONS
+from lunar_exp.task import observations as O
+from lunar_exp.task.landing import DIAGNOSTICS
 
-_DTYPES = {"float": torch.float32, "int": torch.int64, "bool": torch.bool}
+DIAGNOSTIC_NAMES = tuple(DIAGNOSTICS)
+
+
+def diagnostics_array(info: dict) -> np.ndarray:
+    """The diagnostics dict of a StepResult -> (B, len(DIAGNOSTIC_NAMES)) float32 (the int and
+    bool diagnostics are small integers, exact in float32)."""
+    return np.stack([info[k] for k in DIAGNOSTIC_NAMES], -1).astype(np.float32)
+
+
+def terms_array(terms: dict, names) -> np.ndarray:
+    return np.stack([terms[k] for k in names], -1).astype(np.float32)
 
 
 class LandingEnvBase(EnvBase):
     """Specs and packing shared by the composer and the batched stepper."""
 
+    observation_layout = O.LAYOUT
+    diagnostic_names = DIAGNOSTIC_NAMES
+
+    def __init__(self, cfg, num_envs: int, seed: int | None, purpose: str, first_stream: int,
+                 device):
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.cfg, self.N, self.purpose, self.first_stream = cfg, num_envs, purpose, first_stream
+        self.rngs = None
+        self._seed = seed
+
     def _make_specs(self, term_names):
         b = self.batch_size
-        obs = {k: Unbounded(shape=(*b, n), dtype=torch.float32) for k, n in OBSERVATIONS.items()}
-        obs["terms"] = Composite({k: Unbounded(shape=(*b, 1), dtype=torch.float32)
-                                  for k in term_names}, shape=b)
-        obs["info"] = Composite({k: Unbounded(shape=(*b, 1), dtype=_DTYPES[t])
-                                 for k, t in INFO.items()}, shape=b)
+        obs = {k: Unbounded(shape=(*b, n), dtype=torch.float32) for k, n in O.OBSERVATIONS.items()}
+        obs["observation"] = Unbounded(shape=(*b, O.SIZE), dtype=torch.float32)
+        obs["reward_terms"] = Unbounded(shape=(*b, len(term_names)), dtype=torch.float32)
+        obs["diagnostics"] = Unbounded(shape=(*b, len(DIAGNOSTIC_NAMES)), dtype=torch.float32)
         self.observation_spec = Composite(obs, shape=b)
         self.action_spec = Bounded(-1.0, 1.0, shape=(*b, N_JOINTS), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
@@ -36,60 +64,114 @@ class LandingEnvBase(EnvBase):
             done=Binary(1, shape=(*b, 1), dtype=torch.bool),
             terminated=Binary(1, shape=(*b, 1), dtype=torch.bool),
             truncated=Binary(1, shape=(*b, 1), dtype=torch.bool), shape=b)
-        self._term_names = list(term_names)
+        self.reward_term_names = tuple(term_names)
 
-    def _pack(self, obs: dict, terms=None, info=None, squeeze=False) -> dict:
-        """numpy batch (B, ...) -> tensors shaped like the specs (B dropped when squeeze)."""
-        def t(x, dtype=torch.float32):
-            x = torch.as_tensor(np.asarray(x), dtype=dtype)
-            return x[0] if squeeze else x
+    def diagnostic(self, td, name: str) -> torch.Tensor:
+        """One diagnostic out of a ("diagnostics") tensor: td[..., i] of name."""
+        return td[..., DIAGNOSTIC_NAMES.index(name)]
 
-        out = {k: t(v) for k, v in obs.items()}
-        n = next(iter(obs.values())).shape[0]
-        out["terms"] = {k: t((terms[k] if terms else np.zeros(n))[:, None]) for k in self._term_names}
-        out["info"] = {k: t((info[k] if info else np.zeros(n))[:, None], _DTYPES[d])
-                       for k, d in INFO.items()}
-        return out
+    def _set_seed(self, seed: int | None):
+        # Env i draws from the stream (seed, purpose, first_stream + i): lunar_exp.seeding.
+        self._seed = seed
+        self.rngs = [np.random.RandomState() for _ in range(self.N)] if seed is None else \
+            seeding.streams(seed, self.N, self.purpose, start=self.first_stream)
+
+    def _pack(self, obs: np.ndarray, terms=None, info=None, reward=None, terminated=None,
+              truncated=None) -> TensorDict:
+        """numpy batch (N, ...) -> a TensorDict shaped like the specs."""
+        n = self.N
+        flat = torch.as_tensor(obs)
+        out = {"observation": flat, **O.split(flat)}
+        out["reward_terms"] = torch.as_tensor(terms_array(terms, self.reward_term_names)) \
+            if terms is not None else torch.zeros(n, len(self.reward_term_names))
+        out["diagnostics"] = torch.as_tensor(diagnostics_array(info)) if info is not None \
+            else torch.zeros(n, len(DIAGNOSTIC_NAMES))
+        if reward is None:          # a reset
+            term, trunc = (torch.zeros(n, 1, dtype=torch.bool) for _ in range(2))
+        else:
+            out["reward"] = torch.as_tensor(reward, dtype=torch.float32)[:, None]
+            term = torch.as_tensor(terminated)[:, None]
+            trunc = torch.as_tensor(truncated)[:, None]
+        out.update(done=term | trunc, terminated=term, truncated=trunc)
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    @staticmethod
+    def _reset_rows_of(tensordict, n) -> np.ndarray:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        return np.arange(n) if mask is None else np.flatnonzero(mask.reshape(n).cpu().numpy())
 
 
 class ComposerLandingEnv(LandingEnvBase):
-    """One composer environment (the reference path), batch_size []."""
+    """num_envs composer environments (the reference path) stepped one after the other,
+    batch size [num_envs]; env i draws the episodes of the batched env's env i."""
 
-    def __init__(self, cfg, randomization=None, seed: int | None = None, device="cpu"):
+    def __init__(self, cfg, num_envs: int = 1, randomization=None, seed: int | None = 0,
+                 purpose: str = "train", first_stream: int = 0, device="cpu"):
+        super().__init__(cfg, num_envs, seed, purpose, first_stream, device)
+        self._randomization = randomization
+        self._envs = None
+        self._open()
+        self._make_specs(self.tasks[0].logic.reward_fn.terms)
+        self._set_seed(seed)
+        self._obs = None
+
+    def _open(self):
         from lunar_exp.envs.composer_env import make_composer_env
 
-        super().__init__(device=device, batch_size=torch.Size([]))
-        self.cfg = cfg
-        self._env = make_composer_env(cfg, randomization=randomization, seed=seed)
-        self.task = self._env.task
-        self._make_specs(self.task.logic.reward_fn.terms)
+        self._envs = [make_composer_env(self.cfg, self._randomization, seed=None)
+                      for _ in range(self.N)]
+        self.tasks = [e.task for e in self._envs]
+        self.is_closed = False
 
-    def _reset(self, tensordict=None, **kwargs):
-        ts = self._env.reset()
-        obs = {k: v[None] for k, v in ts.observation.items()}
-        out = self._pack(obs, squeeze=True)
-        out.update(done=torch.zeros(1, dtype=torch.bool), terminated=torch.zeros(1, dtype=torch.bool),
-                   truncated=torch.zeros(1, dtype=torch.bool))
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
-
-    def _step(self, tensordict):
-        action = tensordict["action"].detach().cpu().numpy().astype(np.float64)
-        ts = self._env.step(action)
-        r = self.task.result
-        obs = {k: v[None] for k, v in ts.observation.items()}
-        out = self._pack(obs, r.terms, r.info, squeeze=True)
-        term, trunc = bool(r.terminated[0]), bool(r.truncated[0])
-        out.update(reward=torch.tensor([float(r.reward[0])], dtype=torch.float32),
-                   done=torch.tensor([term or trunc]), terminated=torch.tensor([term]),
-                   truncated=torch.tensor([trunc]))
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+    @property
+    def task(self):
+        """The composer task of env 0 (analysis reads its episode and substep sensors)."""
+        return self.tasks[0]
 
     def _set_seed(self, seed: int | None):
-        # composer draws every episode from its environment's random_state.
-        self._env.random_state.seed(seed)
+        super()._set_seed(seed)
+        # composer draws every episode from its environment's random_state object.
+        for env, rng in zip(self._envs, self.rngs):
+            env.random_state.set_state(rng.get_state())
+
+    def _flat(self, ts) -> np.ndarray:
+        return np.concatenate([np.asarray(ts.observation[k], np.float32).reshape(-1)
+                               for k in O.LAYOUT])
+
+    def _reset(self, tensordict=None, **kwargs):
+        if self._envs is None:
+            self._open()
+            self._set_seed(self._seed)
+        rows = self._reset_rows_of(tensordict, self.N)
+        obs = np.zeros((self.N, O.SIZE), np.float32) if self._obs is None else self._obs.copy()
+        for i in rows:
+            obs[i] = self._flat(self._envs[i].reset())
+        self._obs = obs
+        return self._pack(obs)
+
+    def _step(self, tensordict):
+        if self._envs is None:
+            raise RuntimeError("ComposerLandingEnv: closed; call reset() to reopen it")
+        action = tensordict["action"].detach().cpu().numpy().astype(np.float64)
+        obs = np.empty((self.N, O.SIZE), np.float32)
+        results = []
+        for i, env in enumerate(self._envs):
+            obs[i] = self._flat(env.step(action[i]))
+            results.append(env.task.result)
+        self._obs = obs
+
+        def cat(get):
+            return np.concatenate([get(r) for r in results])
+
+        terms = {k: cat(lambda r: r.terms[k]) for k in self.reward_term_names}
+        info = {k: cat(lambda r: r.info[k]) for k in DIAGNOSTIC_NAMES}
+        return self._pack(obs, terms, info, cat(lambda r: r.reward),
+                          cat(lambda r: r.terminated), cat(lambda r: r.truncated))
 
     def close(self, *, raise_if_closed: bool = True):
-        if getattr(self, "_env", None) is not None:
-            self._env.close()
-            self._env = None
+        if self._envs is not None:
+            for env in self._envs:
+                env.close()
+            self._envs = None
+            self._obs = None
         super().close(raise_if_closed=raise_if_closed)

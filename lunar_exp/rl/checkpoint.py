@@ -1,6 +1,7 @@
-"""Checkpoints that reproduce: weights, optimizer, normalizer statistics (inside the modules'
-state dicts), resolved config, git revision and the observation layout they were trained on.
-Writes are atomic (temp file + rename); loading refuses a checkpoint of another layout."""
+"""Checkpoints that reproduce: the algorithm's name and state (weights, optimizer, normalizer
+statistics inside the modules' state dicts), resolved config, git revision and the observation
+layout they were trained on. Writes are atomic (temp file + rename); loading reads tensors and
+plain data only (no pickled code runs) and refuses a checkpoint of another layout."""
 from __future__ import annotations
 
 import hashlib
@@ -13,9 +14,11 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 
-from lunar_exp.task.landing import OBSERVATIONS
+from lunar_exp.task.observations import OBSERVATIONS
 
-FORMAT = 1
+# 2: {"algorithm", "state"}; 1 (read as PPO): "actor", "critic", "optimizer" at the top.
+FORMAT = 2
+READABLE = (1, 2)
 
 
 def git_revision() -> str:
@@ -49,15 +52,14 @@ def atomic_save(obj, path: Path) -> None:
             os.unlink(tmp)
 
 
-def save(path, *, cfg, actor, critic, optimizer, frames: int, iteration: int, extra=None,
+def save(path, *, cfg, algorithm, frames: int, iteration: int, extra=None,
          revision: str | None = None):
     """revision: the git revision of the code that trained (read when the run started; the
     tree may have moved on since)."""
     atomic_save({
         "format": FORMAT,
-        "actor": actor.state_dict(),
-        "critic": critic.state_dict(),
-        "optimizer": optimizer.state_dict() if optimizer is not None else None,
+        "algorithm": algorithm.name,
+        "state": algorithm.state_dict(),
         "frames": int(frames),
         "iteration": int(iteration),
         "config": OmegaConf.to_container(cfg, resolve=True),
@@ -78,14 +80,23 @@ def load(path, cfg=None) -> dict:
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path}: no such file")
     try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:  # noqa: BLE001 - any unpickling failure means a corrupt file
-        raise CheckpointError(f"checkpoint {path}: unreadable ({type(e).__name__}: {e})") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise CheckpointError(f"checkpoint {path}: not a lunar_exp checkpoint of format {FORMAT}")
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - any unpickling failure means a corrupt or foreign file
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        raise CheckpointError(f"checkpoint {path}: unreadable as a lunar_exp checkpoint "
+                              f"({type(e).__name__}: {msg[:200]})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") not in READABLE:
+        raise CheckpointError(f"checkpoint {path}: not a lunar_exp checkpoint of format "
+                              f"{' or '.join(map(str, READABLE))}")
+    if ckpt["format"] == 1:
+        state = {k: ckpt.pop(k) for k in ("actor", "critic", "optimizer")}
+        ckpt.update(algorithm="ppo", state=state)
     if ckpt["observations"] != dict(OBSERVATIONS):
         raise CheckpointError(f"checkpoint {path}: trained on observations {ckpt['observations']}, "
                               f"this code has {dict(OBSERVATIONS)}")
+    if ckpt["algorithm"] != ckpt["config"].get("algo", {}).get("name"):
+        raise CheckpointError(f"checkpoint {path}: algorithm {ckpt['algorithm']!r} does not match "
+                              f"its config's algo.name")
     if cfg is not None and ckpt["robot_signature"] != robot_signature(cfg):
         raise CheckpointError(f"checkpoint {path}: trained on another robot config "
                               "(robot.* differs); use the checkpoint's own config")

@@ -4,9 +4,9 @@ torchrl's `Collector` builds, copies and reshapes a TensorDict of ~110 entries o
 step; with the paper's 16 envs that plumbing costs more than the physics. `BatchedCollector`
 steps the env's numpy core (`BatchedLandingEnv.advance` / `reset_rows`) and calls the policy's
 module on plain tensors, and yields batches with the entries and layout the `Collector` yields
-(root observations and policy outputs, ("next", ...) observations, reward, done flags, terms
-and info, ("collector", "traj_ids"); shape [num_envs, T]), so PPO, GAE and the episode tracker
-take either. tests/test_collect.py checks the two give the same batches.
+(root observations and policy outputs, ("next", ...) observations, reward, done flags, reward
+terms and diagnostics, ("collector", "traj_ids"); shape [num_envs, T]), so PPO, GAE and the
+episode tracker take either. tests/test_collect.py checks the two give the same batches.
 """
 from __future__ import annotations
 
@@ -16,19 +16,17 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lunar_exp.envs.batched import BatchedLandingEnv
-from lunar_exp.envs.torchrl_env import _DTYPES
-from lunar_exp.task.landing import INFO, OBSERVATIONS
+from lunar_exp.envs.torchrl_env import DIAGNOSTIC_NAMES, diagnostics_array, terms_array
+from lunar_exp.task import observations as O
 
-
-# The env specs' dtypes (torchrl_env._DTYPES), as numpy dtypes for the buffers.
-_NP_DTYPES = {k: torch.empty(0, dtype=v).numpy().dtype for k, v in _DTYPES.items()}
+_INPUTS = ("observation", *O.LAYOUT)
 
 
 class BatchedCollector:
     """Iterates over [num_envs, frames_per_batch / num_envs] batches until total_frames.
 
-    policy: a TensorDictModule whose module maps the observations (its in_keys, in order) to
-    its out_keys, e.g. `lunar_exp.rl.models.sampling_policy(actor)`. Parameters are shared,
+    policy: a TensorDictModule whose module maps its in_keys ("observation" or named slices of
+    it, in order) to its out_keys, e.g. `lunar_exp.rl.models.sampling_policy(actor)`. Parameters are shared,
     so `update_policy_weights_` has nothing to do."""
 
     def __init__(self, env: BatchedLandingEnv, policy, frames_per_batch: int, total_frames: int,
@@ -42,10 +40,10 @@ class BatchedCollector:
         self.total_frames = total_frames
         self.exploration_type = exploration_type
         self.in_keys, self.out_keys = list(policy.in_keys), list(policy.out_keys)
-        unknown = [k for k in self.in_keys if k not in OBSERVATIONS]
+        unknown = [k for k in self.in_keys if k not in _INPUTS]
         if unknown:
             raise ValueError(f"policy in_keys {unknown} are not observations of the env")
-        self.term_names = list(env.logic.reward_fn.terms)
+        self.term_names = list(env.reward_term_names)
         self._obs = None                  # observations of the next step; None: reset first
         self._traj = np.arange(n)
 
@@ -69,12 +67,10 @@ class BatchedCollector:
         def f(*shape, dtype=np.float32):
             return np.empty((N, T, *shape), dtype=dtype)
 
-        obs = {k: f(n) for k, n in OBSERVATIONS.items()}
-        nxt = {k: f(n) for k, n in OBSERVATIONS.items()}
-        nxt.update(reward=f(1), terminated=f(1, dtype=bool), truncated=f(1, dtype=bool))
-        terms = {k: f(1) for k in self.term_names}
-        info = {k: f(1, dtype=_NP_DTYPES[d]) for k, d in INFO.items()}
-        return obs, nxt, terms, info
+        nxt = dict(observation=f(O.SIZE), reward=f(1), terminated=f(1, dtype=bool),
+                   truncated=f(1, dtype=bool), reward_terms=f(len(self.term_names)),
+                   diagnostics=f(len(DIAGNOSTIC_NAMES)))
+        return f(O.SIZE), nxt
 
     def rollout(self, steps: int, until_all_done: bool = False) -> TensorDict:
         """The next `steps` steps of every env, [N, steps]; with until_all_done, it stops early
@@ -86,14 +82,15 @@ class BatchedCollector:
 
     def _rollout(self, T: int, until_all_done: bool) -> TensorDict:
         env, N = self.env, self.N
-        obs_buf, nxt, terms, info = self._buffers(T)
+        obs_buf, nxt = self._buffers(T)
         finished = np.zeros(N, dtype=bool)
         outs, traj = None, np.empty((N, T), dtype=np.int64)
         module = self.policy.module
         for t in range(T):
-            for k in OBSERVATIONS:
-                obs_buf[k][:, t] = self._obs[k]
-            result = module(*(torch.from_numpy(self._obs[k]) for k in self.in_keys))
+            obs_buf[:, t] = self._obs
+            flat = torch.from_numpy(self._obs)
+            named = {"observation": flat, **O.split(flat)}
+            result = module(*(named[k] for k in self.in_keys))
             result = result if isinstance(result, tuple) else (result,)
             if outs is None:
                 outs = {k: torch.empty(N, T, *v.shape[1:], dtype=v.dtype)
@@ -102,15 +99,12 @@ class BatchedCollector:
                 outs[k][:, t] = v
             traj[:, t] = self._traj
             r = env.advance(outs["action"][:, t].numpy())
-            for k in OBSERVATIONS:
-                nxt[k][:, t] = r.obs[k]
+            nxt["observation"][:, t] = r.obs
             nxt["reward"][:, t, 0] = r.reward
             nxt["terminated"][:, t, 0] = r.terminated
             nxt["truncated"][:, t, 0] = r.truncated
-            for k in self.term_names:
-                terms[k][:, t, 0] = r.terms[k]
-            for k in INFO:
-                info[k][:, t, 0] = r.info[k]
+            nxt["reward_terms"][:, t] = terms_array(r.terms, self.term_names)
+            nxt["diagnostics"][:, t] = diagnostics_array(r.info)
             done = np.flatnonzero(r.terminated | r.truncated)
             self._obs = env.reset_rows(done)
             if len(done):                      # numbered as the Collector numbers them
@@ -120,16 +114,16 @@ class BatchedCollector:
             if until_all_done and finished.all():
                 T = t + 1
                 break
-        if T < obs_buf["clearance"].shape[1]:
-            obs_buf, nxt, terms, info, outs = ({k: v[:, :T] for k, v in d.items()}
-                                               for d in (obs_buf, nxt, terms, info, outs))
+        if T < obs_buf.shape[1]:
+            obs_buf, outs = obs_buf[:, :T], {k: v[:, :T] for k, v in outs.items()}
+            nxt = {k: v[:, :T] for k, v in nxt.items()}
             traj = traj[:, :T]
         tensors = {k: torch.from_numpy(v) for k, v in nxt.items()}
         tensors["done"] = tensors["terminated"] | tensors["truncated"]
-        tensors["terms"] = {k: torch.from_numpy(v) for k, v in terms.items()}
-        tensors["info"] = {k: torch.from_numpy(v) for k, v in info.items()}
+        tensors.update(O.split(tensors["observation"]))
+        root_obs = torch.from_numpy(obs_buf)
         false = torch.zeros(N, T, 1, dtype=torch.bool)
-        root = {**{k: torch.from_numpy(v) for k, v in obs_buf.items()}, **outs,
+        root = {"observation": root_obs, **O.split(root_obs), **outs,
                 "done": false, "terminated": false.clone(), "truncated": false.clone(),
                 "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}
         return TensorDict(root, batch_size=[N, T])

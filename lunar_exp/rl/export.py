@@ -1,4 +1,4 @@
-"""Export the trained actor as TorchScript: flat observation (OBS_KEYS order) -> action.
+"""Export the trained actor as TorchScript: the flat observation -> action.
 
 The file runs with plain torch (no lunar_exp, no torchrl): normalizer, MLP and the bounded
 deterministic action (tanh of the mean) are all inside it; the observation layout is stored
@@ -12,9 +12,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from lunar_exp.rl.models import OBS_KEYS
 from lunar_exp.sim.names import N_JOINTS
-from lunar_exp.task.landing import OBSERVATIONS
+from lunar_exp.task import observations as O
 
 
 class DeterministicActor(nn.Module):
@@ -39,9 +38,9 @@ class DeterministicActor(nn.Module):
 def export_actor(actor, path: Path) -> Path:
     # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
     # Every op is batch-agnostic, so the trace serves any batch size.
-    example = torch.zeros(2, sum(OBSERVATIONS.values()))
+    example = torch.zeros(2, O.SIZE)
     module = torch.jit.trace(DeterministicActor(actor).eval(), example)
-    layout = {"observations": [[k, OBSERVATIONS[k]] for k in OBS_KEYS], "action_size": N_JOINTS,
+    layout = {"observations": [[k, n] for k, n in O.OBSERVATIONS.items()], "action_size": N_JOINTS,
               "action_bounds": [-1.0, 1.0]}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Actor and critic. Both start from the named observations and share one running normalizer,
+"""Actor and critic. Both read the env's flat "observation" and share one running normalizer,
 so the normalizer's statistics live in the modules' state dicts (checkpoints, export)."""
 from __future__ import annotations
 
@@ -12,17 +12,15 @@ from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
 from lunar_exp.sim.names import N_JOINTS
-from lunar_exp.task.landing import OBSERVATIONS
+from lunar_exp.task import observations as O
 
-OBS_KEYS = tuple(OBSERVATIONS)
-_ACT = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU}
+OBS_KEY = "observation"
+ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU}
 
 
 def obs_size(spec=None) -> int:
     """Policy input size, from an env's observation spec when given."""
-    if spec is None:
-        return sum(OBSERVATIONS.values())
-    return sum(spec[k].shape[-1] for k in OBS_KEYS)
+    return O.SIZE if spec is None else spec[OBS_KEY].shape[-1]
 
 
 class ObsNormalizer(nn.Module):
@@ -77,14 +75,14 @@ class ObsNormalizer(nn.Module):
 
 
 class ObsEncoder(nn.Module):
-    """Named observations -> one normalized vector, in OBS_KEYS order."""
+    """The flat observation -> its normalized vector."""
 
     def __init__(self, normalizer: ObsNormalizer):
         super().__init__()
         self.normalizer = normalizer
 
-    def forward(self, *obs: torch.Tensor) -> torch.Tensor:
-        return self.normalizer(torch.cat(obs, -1))
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.normalizer(obs)
 
 
 class Linear(nn.Linear):
@@ -155,8 +153,8 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
     whose mode at initialization is ~0: the untrained policy is the nominal posture. The
     hidden layers compute in algo.matmul_dtype (configs from before it existed: float32)."""
     norm = ObsNormalizer(n_obs)
-    act = _ACT[algo_cfg.activation]
-    encode = TensorDictModule(ObsEncoder(norm), in_keys=list(OBS_KEYS), out_keys=["obs_vec"])
+    act = ACTIVATIONS[algo_cfg.activation]
+    encode = TensorDictModule(ObsEncoder(norm), in_keys=[OBS_KEY], out_keys=["obs_vec"])
     mean_net = MLP(in_features=n_obs, out_features=n_act, num_cells=list(algo_cfg.hidden),
                    activation_class=act, layer_class=Linear)
     with torch.no_grad():  # near-zero residual at start
@@ -200,8 +198,8 @@ class _SampleHead(nn.Module):
         self.encode, self.loc_scale = seq[0].module, seq[1].module
         self.default = prob.default_interaction_type
 
-    def forward(self, *obs: torch.Tensor):
-        loc, scale = self.loc_scale(self.encode(*obs))
+    def forward(self, obs: torch.Tensor):
+        loc, scale = self.loc_scale(self.encode(obs))
         mode = interaction_type() or self.default
         # Pre-tanh sample x = loc + scale z; log N(x; loc, scale) = -z^2/2 - log(scale) - log(2 pi)/2.
         if mode is InteractionType.RANDOM:
@@ -222,5 +220,5 @@ def sampling_policy(actor: ProbabilisticActor) -> TensorDictModule:
     """The actor as one TensorDictModule for collection: writes the keys the actor writes
     (loc, scale, action and its log-prob), which is what ClipPPOLoss reads back."""
     log_prob_key = actor.module[1].log_prob_key
-    return TensorDictModule(_SampleHead(actor), in_keys=list(OBS_KEYS),
+    return TensorDictModule(_SampleHead(actor), in_keys=[OBS_KEY],
                             out_keys=["loc", "scale", "action", log_prob_key])

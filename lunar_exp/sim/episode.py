@@ -1,22 +1,25 @@
 """One episode's physical parameters: drawn from conf/randomization, written into a MuJoCo
-model, and turned into a contact-consistent initial state.
+model, and turned into a contact-consistent initial state (`start_episode` does all three).
 
 Everything here works on raw `mujoco.MjModel`/`MjData`, so the composer task (one env) and the
 batched stepper (N models) share it line for line.
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from lunar_exp.sim import names as N
-from lunar_exp.sim import robot as R
-from lunar_exp.sim.terrain import (BURIED_DEPTH, soil_friction, soil_stiffness, terrain_height,
+from lunar_exp.sim import robot_params as R
+from lunar_exp.sim.surface import (BURIED_DEPTH, soil_friction, soil_stiffness, terrain_height,
                                    tilt_matrix)
+
+if TYPE_CHECKING:
+    from lunar_exp.sim.model import ModelIndex
 
 # The draw order of the randomization targets: part of the seed's meaning, so fixed here.
 TARGETS = ("total_mass", "inertia_scale", "com_offset", "vertical_velocity",
@@ -82,53 +85,6 @@ def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState) -> Episode:
     return Episode(rocks=rocks, **v)
 
 
-class ModelIndex:
-    """Ids and addresses resolved once by name from a compiled model."""
-
-    def __init__(self, model: mujoco.MjModel):
-        prefix = self._robot_prefix(model)
-        self.prefix = prefix
-
-        def rid(kind, name):
-            i = mujoco.mj_name2id(model, kind, prefix + name)
-            if i < 0:
-                raise KeyError(f"model has no {kind.name} named {prefix + name!r}")
-            return i
-
-        g = mujoco.mjtObj
-        self.torso = rid(g.mjOBJ_BODY, N.TORSO)
-        self.torso_geom = rid(g.mjOBJ_GEOM, N.TORSO_GEOM)
-        free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        if len(free) != 1:
-            raise ValueError("the landing model needs exactly one free joint (the robot's)")
-        self.free_qpos = model.jnt_qposadr[free[0]]
-        self.free_dof = model.jnt_dofadr[free[0]]
-        self.joint_qpos = np.array([model.jnt_qposadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
-        self.joint_dof = np.array([model.jnt_dofadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
-        self.actuators = np.array([rid(g.mjOBJ_ACTUATOR, N.actuator(j)) for j in N.JOINTS])
-        self.feet = np.array([rid(g.mjOBJ_GEOM, N.foot_geom(leg)) for leg in N.LEGS])
-        self.foot_sites = np.array([rid(g.mjOBJ_SITE, N.foot_site(leg)) for leg in N.LEGS])
-        self.plane = mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.TERRAIN_PLANE)
-        self.terrain_body = mujoco.mj_name2id(model, g.mjOBJ_BODY, N.TERRAIN_BODY)
-        rocks = []
-        while (i := mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.protrusion(len(rocks)))) >= 0:
-            rocks.append(i)
-        self.rocks = np.array(rocks, dtype=int)
-        self.terrain = np.array([self.plane, *rocks], dtype=int)
-        self.robot_geoms = np.array([i for i in range(model.ngeom) if model.geom_bodyid[i]
-                                     not in (0, self.terrain_body)], dtype=int)
-        # Knee motors act on the PFBM tendon (q_hip_pitch + q_knee); others on their joint.
-        self.knee_slots = np.array([k for k, j in enumerate(N.JOINTS) if j.endswith("knee_pitch")])
-
-    @staticmethod
-    def _robot_prefix(model) -> str:
-        for b in range(model.nbody):
-            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
-            if name == N.TORSO or name.endswith("/" + N.TORSO):
-                return name[: -len(N.TORSO)]
-        raise KeyError(f"no body named {N.TORSO!r} in the model")
-
-
 def motor_targets(joint_targets: np.ndarray, idx: ModelIndex) -> np.ndarray:
     """Joint-space targets (..., 12) -> actuator controls: the PFBM knee motor tracks the
     shank angle to the hip link, q_hip_pitch + q_knee."""
@@ -167,6 +123,17 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
     model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle)
     k = soil_stiffness(ep.stiffness_modulus, robot_cfg.leg.foot_radius)
     model.geom_solref[idx.terrain] = contact_solref(k, damping_ratio, calibration)
+
+
+def start_episode(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, calibration: float,
+                  rand, env_cfg, robot_cfg, rng: np.random.RandomState) -> Episode:
+    """The one episode start of every stepper: draw the episode from `rng`, write it into
+    `model`, and put `data` in its contact-consistent initial state (after mj_forward). The
+    stepper then hands data.sensordata to LandingLogic.reset."""
+    ep = sample_episode(rand, env_cfg, rng)
+    apply_episode(model, idx, ep, robot_cfg, env_cfg.soil.damping_ratio, calibration)
+    place_robot(model, data, idx, ep, robot_cfg)
+    return ep
 
 
 def _rot_about(axis_xy_deg: float, angle_deg: float) -> np.ndarray:
@@ -213,38 +180,3 @@ def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep:
         g1, g2 = data.contact.geom1[c], data.contact.geom2[c]
         if {g1, g2} & set(idx.robot_geoms.tolist()) and data.contact.dist[c] < 0:
             raise RuntimeError("initial state interpenetrates the terrain; raise initial_gap")
-
-
-def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
-                      reference_stiffness: float = 2000.0) -> float:
-    """N/m of foot-soil stiffness per unit of MuJoCo's direct solref stiffness, measured on this
-    robot: stand it on flat ground with a reference solref and divide the mean foot load by the
-    mean foot sinkage. MuJoCo scales direct solref by each contact's compile-time effective
-    mass, so the factor is a property of the compiled robot, not of a test block."""
-    model = copy.deepcopy(model)
-    data = mujoco.MjData(model)
-    idx = ModelIndex(model)
-    ep = Episode(total_mass=robot_cfg.total_mass, inertia_scale=1.0, com_offset=np.zeros(2),
-                 vertical_velocity=0.0, horizontal_velocity=0.0, horizontal_direction=0.0,
-                 slope=0.0, slope_azimuth=0.0, protrusion_count=0, friction_angle=45.0,
-                 stiffness_modulus=1.0, initial_gap=0.005, attitude_jitter=0.0, jitter_axis=0.0,
-                 rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (len(idx.rocks), 1)))
-    apply_episode(model, idx, ep, robot_cfg, damping_ratio=1.0, calibration=1.0)
-    model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
-    place_robot(model, data, idx, ep, robot_cfg)
-    n = int(seconds / model.opt.timestep)
-    depth, force = [], []
-    f6 = np.zeros(6)
-    for i in range(n):
-        mujoco.mj_step(model, data)
-        if i < n // 2:
-            continue
-        for c in range(data.ncon):
-            if data.contact.geom1[c] in idx.feet or data.contact.geom2[c] in idx.feet:
-                mujoco.mj_contactForce(model, data, c, f6)
-                depth.append(-data.contact.dist[c])
-                force.append(f6[0])
-    if not depth or np.mean(depth) <= 0:
-        raise RuntimeError("contact calibration: the robot did not stand on its feet")
-    return float(np.mean(force) / (np.mean(depth) * reference_stiffness))
-

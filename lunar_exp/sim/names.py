@@ -81,6 +81,28 @@ def s_foot_pos(leg: str) -> str:
     return f"{leg}_foot_pos"
 
 
+def sensors():
+    """Every sensor of the robot, in sensordata order: (name, MJCF kind, dimension, attributes).
+    The MJCF builder adds exactly these, and a SensorLayout can be made from this table
+    without compiling a model (tests do)."""
+    site = dict(objtype="site", objname=IMU_SITE)
+    table = [(S_POS, "framepos", 3, site), (S_QUAT, "framequat", 4, site),
+             (S_LINVEL, "framelinvel", 3, site), (S_ANGVEL, "gyro", 3, dict(site=IMU_SITE)),
+             (S_LINACC, "framelinacc", 3, site), (S_ANGACC, "frameangacc", 3, site),
+             (S_ACCEL, "accelerometer", 3, dict(site=IMU_SITE)),
+             (S_TORSO_TOUCH, "touch", 1, dict(site=TORSO_TOUCH_SITE))]
+    for j in JOINTS:
+        table += [(s_jointpos(j), "jointpos", 1, dict(joint=j)),
+                  (s_jointvel(j), "jointvel", 1, dict(joint=j)),
+                  (s_torque(j), "actuatorfrc", 1, dict(actuator=actuator(j)))]
+    for leg in LEGS:
+        table += [(s_foot_touch(leg), "touch", 1, dict(site=foot_site(leg))),
+                  (s_foot_force(leg), "force", 3, dict(site=foot_ft_site(leg))),
+                  (s_foot_torque(leg), "torque", 3, dict(site=foot_ft_site(leg))),
+                  (s_foot_pos(leg), "framepos", 3, dict(objtype="site", objname=foot_site(leg)))]
+    return table
+
+
 TERRAIN_BODY = "terrain"
 TERRAIN_PLANE = "terrain_plane"
 

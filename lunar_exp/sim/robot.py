@@ -22,37 +22,7 @@ import numpy as np
 from dm_control import composer, mjcf
 
 from lunar_exp.sim import names as N
-
-LEG_PART_MASSES = ("joint_mass", "joint_mass", "thigh_mass", "shank_mass", "foot_mass")
-
-
-def leg_mass(leg_cfg) -> float:
-    """Mass below each hip-roll joint: hip-pitch and knee motors, thigh, shank, foot pad.
-
-    The hip-roll motor (the third joint mass) is fixed to the body and counted in it."""
-    return float(sum(leg_cfg[k] for k in LEG_PART_MASSES))
-
-
-def body_mass(robot_cfg, total_mass: float) -> float:
-    return total_mass - 4 * leg_mass(robot_cfg.leg)
-
-
-def box_inertia(mass: float, size) -> np.ndarray:
-    lx, ly, lz = size
-    return mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
-
-
-def nominal_posture(robot_cfg) -> np.ndarray:
-    """Nominal joint angles (rad) in names.JOINTS order."""
-    deg = robot_cfg.nominal_posture_deg
-    return np.deg2rad([deg[kind] for _ in N.LEGS for kind in N.JOINT_KINDS])
-
-
-def joint_ranges(robot_cfg) -> np.ndarray:
-    """(12, 2) joint limits in rad, names.JOINTS order."""
-    rng = robot_cfg.joint_range_deg
-    return np.deg2rad([list(rng[kind]) for _ in N.LEGS for kind in N.JOINT_KINDS])
-
+from lunar_exp.sim.robot_params import body_mass, box_inertia
 
 def build_mjcf(cfg) -> mjcf.RootElement:
     """cfg: the robot config group."""
@@ -132,24 +102,8 @@ def build_mjcf(cfg) -> mjcf.RootElement:
             root.actuator.add("position", name=N.actuator(j), kp=kp, kv=kd, ctrllimited=False,
                               forcelimited=True, forcerange=(-tmax, tmax), **target)
 
-    sens = root.sensor
-    sens.add("framepos", name=N.S_POS, objtype="site", objname=N.IMU_SITE)
-    sens.add("framequat", name=N.S_QUAT, objtype="site", objname=N.IMU_SITE)
-    sens.add("framelinvel", name=N.S_LINVEL, objtype="site", objname=N.IMU_SITE)
-    sens.add("gyro", name=N.S_ANGVEL, site=N.IMU_SITE)
-    sens.add("framelinacc", name=N.S_LINACC, objtype="site", objname=N.IMU_SITE)
-    sens.add("frameangacc", name=N.S_ANGACC, objtype="site", objname=N.IMU_SITE)
-    sens.add("accelerometer", name=N.S_ACCEL, site=N.IMU_SITE)
-    sens.add("touch", name=N.S_TORSO_TOUCH, site=N.TORSO_TOUCH_SITE)
-    for j in N.JOINTS:
-        sens.add("jointpos", name=N.s_jointpos(j), joint=j)
-        sens.add("jointvel", name=N.s_jointvel(j), joint=j)
-        sens.add("actuatorfrc", name=N.s_torque(j), actuator=N.actuator(j))
-    for name in N.LEGS:
-        sens.add("touch", name=N.s_foot_touch(name), site=N.foot_site(name))
-        sens.add("force", name=N.s_foot_force(name), site=N.foot_ft_site(name))
-        sens.add("torque", name=N.s_foot_torque(name), site=N.foot_ft_site(name))
-        sens.add("framepos", name=N.s_foot_pos(name), objtype="site", objname=N.foot_site(name))
+    for name, kind, _dim, attrs in N.sensors():
+        root.sensor.add(kind, name=name, **attrs)
     return root
 
 

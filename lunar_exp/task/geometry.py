@@ -1,9 +1,11 @@
 """Terrain-aware geometry (paper sections 4.1-4.3), batched over envs. docs/formulation.md."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from lunar_exp.sim.terrain import terrain_height
+from lunar_exp.sim.surface import terrain_height
 
 
 # These run on every control step for a batch of ~16 envs, where numpy's per-call cost
@@ -99,3 +101,41 @@ def roll_pitch(frame: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
 def tilt_angle(n: np.ndarray, body_rot: np.ndarray) -> np.ndarray:
     """Angle (rad) between the body's z axis and the support direction."""
     return np.arccos(np.clip(np.einsum("bi,bi->b", body_rot[:, :, 2], n), -1.0, 1.0))
+
+
+@dataclass
+class Geometry:
+    """The body relative to the terrain (or, for the world-frame ablation, to world z), (B, ...)."""
+    rot: np.ndarray          # (B, 3, 3) body rotation, world
+    n: np.ndarray            # (B, 3) support direction (world)
+    frame: np.ndarray        # (B, 3, 3) support frame, columns e1, e2, n
+    clearance: np.ndarray    # (B,) m, along n
+    v_n: np.ndarray          # (B,) m/s, positive away from the terrain
+    v_t: np.ndarray          # (B, 2) m/s, along e1, e2
+    roll_pitch: np.ndarray   # (B, 2) rad, relative to the support frame
+    tilt: np.ndarray         # (B,) rad, body z vs n
+    points: np.ndarray       # (B, 4, 3) terrain points under the feet (world)
+
+
+def _relative_to(n, rot, pos, lin_vel, points, body_size) -> Geometry:
+    frame = support_frame(n, rot)
+    v_n, v_t = decompose_velocity(lin_vel, frame)
+    return Geometry(rot=rot, n=n, frame=frame,
+                    clearance=clearance(body_corners(pos, rot, body_size), points, n),
+                    v_n=v_n, v_t=v_t, roll_pitch=roll_pitch(frame, rot),
+                    tilt=tilt_angle(n, rot), points=points)
+
+
+def terrain_geometry(pos, quat, lin_vel, foot_pos, tilt, rocks, body_size) -> Geometry:
+    """Geometry along the equivalent support direction (sections 4.1-4.3)."""
+    rot = quat_to_mat(quat)
+    points = support_points(foot_pos, tilt, rocks)
+    return _relative_to(support_direction(points, tilt), rot, pos, lin_vel, points, body_size)
+
+
+def world_geometry(terrain: Geometry, pos, lin_vel, body_size) -> Geometry:
+    """The same quantities with world z as the support direction: the ablation without
+    terrain awareness (clearance to the plane through the same support points)."""
+    z = np.zeros_like(terrain.n)
+    z[:, 2] = 1.0
+    return _relative_to(z, terrain.rot, pos, lin_vel, terrain.points, body_size)

@@ -1,8 +1,8 @@
-"""The landing MDP over a batch of envs: observations (paper 6.2.1), episode peaks over physics
-substeps (5.2), terminations, reward (5.3), success (5.4) and the phase label (3.1).
-
-`LandingLogic` owns the per-env task state as arrays; a stepper (composer task or batched C
-stepper) feeds it the sensordata of each control step. Nothing here touches a simulator.
+"""The landing MDP over a batch of envs: episode peaks over physics substeps (paper 5.2),
+touchdown and phases (3.1), terminations, success (5.4), reward (5.3) and observations
+(6.2.1), each from its own module; this one owns the per-env task state as arrays and calls
+them in order. A stepper (composer task or batched C stepper) feeds it the sensordata of each
+control step. Nothing here touches a simulator.
 """
 from __future__ import annotations
 
@@ -11,35 +11,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lunar_exp.config import plain
+from lunar_exp.config import plain, substeps
 from lunar_exp.sim import names as N
-from lunar_exp.sim import robot as R
+from lunar_exp.sim import robot_params as R
 from lunar_exp.task import geometry as G
+from lunar_exp.task import observations as O
+from lunar_exp.task import success as S
 from lunar_exp.task.rewards import RewardFunction, StepContext
 from lunar_exp.task.signals import SensorLayout, Signals, extract
+from lunar_exp.task.terminations import (CAUSE, CAUSES, Limits, TerminationContext,  # noqa: F401
+                                         failure_cause)
 
-# Termination causes, in priority order when several happen in one step.
-CAUSES = ("none", "physics", "body_contact", "lin_acc", "ang_acc", "tilt", "success", "time_limit")
-CAUSE = {c: i for i, c in enumerate(CAUSES)}
 PHASES = ("contact_preparation", "energy_dissipation", "stabilization")
-
-# Observation names and sizes (paper 6.2.1); the policy's input size is derived from these.
-OBSERVATIONS = {
-    "clearance": 1,        # min body-terrain clearance along the support direction
-    "support_dir": 3,      # equivalent support direction in the body frame
-    "velocity_nt": 3,      # v_n, v_t (2 components in the support plane)
-    "roll_pitch": 2,       # body roll and pitch relative to the support frame
-    "ang_vel": 3,          # body-frame angular velocity
-    "joint_pos": N.N_JOINTS,   # q - q_nominal
-    "joint_vel": N.N_JOINTS,
-    "foot_contact": 4,     # binary
-    "foot_force": 4,       # contact-gated mean normal force over the control step, N
-    "peak_acc": 2,         # episode peaks of linear and angular acceleration
-}
-
+OBSERVATIONS = O.OBSERVATIONS
 
 # Per-step diagnostics every stepper reports beside the observations (name -> dtype kind).
-INFO = {
+DIAGNOSTICS = {
     "step_lin_acc": "float", "step_ang_acc": "float", "peak_lin_acc": "float",
     "peak_ang_acc": "float", "clearance": "float", "min_clearance": "float",
     "base_height": "float", "compression": "float", "roll": "float", "pitch": "float",
@@ -69,12 +56,12 @@ def split_phases(touched: np.ndarray, v_n: np.ndarray, rest_velocity: float = 0.
 
 @dataclass
 class StepResult:
-    obs: dict
+    obs: np.ndarray          # (B, observations.SIZE) float32, layout observations.LAYOUT
     reward: np.ndarray
     terms: dict
     terminated: np.ndarray
     truncated: np.ndarray
-    info: dict
+    info: dict               # DIAGNOSTICS
 
 
 class LandingLogic:
@@ -83,14 +70,13 @@ class LandingLogic:
         # access costs ~20 % of a batched step.
         self.task_cfg = plain(cfg.task)
         self.gravity = float(cfg.env.gravity)
-        self.divergence_velocity = float(cfg.env.divergence_velocity)
+        self.limits = Limits.from_config(cfg)
         self.layout = layout
         self.B = batch
-        t = cfg.task
         self.dt = cfg.env.control_timestep
-        self.substeps = round(cfg.env.control_timestep / cfg.env.physics_timestep)
+        self.substeps = substeps(cfg.env)
         self.episode_steps = int(cfg.env.episode_steps)
-        self.window_steps = int(round(t.success.window / self.dt))
+        self.window_steps = int(round(cfg.task.success.window / self.dt))
         self.q_nom = R.nominal_posture(cfg.robot)
         self.q_range = R.joint_ranges(cfg.robot)
         self.reward_fn = RewardFunction(cfg.reward, self.dt)
@@ -114,6 +100,7 @@ class LandingLogic:
         self.max_stroke = np.zeros(B)
         self.phase = np.zeros(B, dtype=np.int64)
         self.min_clearance = np.full(B, np.inf)
+        self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
 
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges."""
@@ -127,7 +114,7 @@ class LandingLogic:
         return np.clip(q, self.q_range[:, 0], self.q_range[:, 1])
 
     def reset(self, rows: np.ndarray, sensordata: np.ndarray, tilt: np.ndarray,
-              rocks: np.ndarray) -> dict:
+              rocks: np.ndarray) -> np.ndarray:
         """Start episodes in `rows` (int indices); sensordata (len(rows), nsensordata) of the
         initial state. Returns the observations of those rows."""
         for name in ("step_count", "peak_lin", "peak_ang", "stable_steps", "td_speed",
@@ -135,68 +122,56 @@ class LandingLogic:
             getattr(self, name)[rows] = 0
         self.prev_action[rows] = 0.0
         self.touched[rows] = False
-        self.min_clearance[rows] = np.inf
         self.tilt[rows] = tilt
         self.rocks[rows] = rocks
         sig = extract(self.layout, sensordata[:, None], self.gravity)
+        self.step_force[rows] = sig.foot_force[:, 0]
         geo = self._geometry(sig, rows)
-        self.min_clearance[rows] = geo["clearance"]
+        self.min_clearance[rows] = geo.clearance
         return self._observe(sig, geo, rows)
 
+    def observe_now(self, rows, sensordata: np.ndarray) -> np.ndarray:
+        """Observations of `rows` from a reading of the current state (len(rows), nsensordata),
+        e.g. after mj_forward; the step statistics (peaks, mean foot force) are the task's.
+        Between steps this is what the last step returned."""
+        sig = extract(self.layout, sensordata[:, None], self.gravity)
+        return self._observe(sig, self._geometry(sig, rows), rows)
+
     # ---- one control step --------------------------------------------------------------
-    def _geometry(self, sig: Signals, rows) -> dict:
-        rot = G.quat_to_mat(sig.quat)
-        tilt = self.tilt[rows]
-        pts = G.support_points(sig.foot_pos, tilt, self.rocks[rows])
-        n = G.support_direction(pts, tilt)
-        frame = G.support_frame(n, rot)
-        clear = G.clearance(G.body_corners(sig.pos, rot, self.body_size), pts, n)
-        v_n, v_t = G.decompose_velocity(sig.lin_vel, frame)
-        geo = dict(rot=rot, n=n, frame=frame, clearance=clear, v_n=v_n, v_t=v_t,
-                   roll_pitch=G.roll_pitch(frame, rot), tilt=G.tilt_angle(n, rot), points=pts)
+    def _geometry(self, sig: Signals, rows) -> G.Geometry:
+        return G.terrain_geometry(sig.pos, sig.quat, sig.lin_vel, sig.foot_pos, self.tilt[rows],
+                                  self.rocks[rows], self.body_size)
+
+    def _contact(self, sig: Signals) -> np.ndarray:
+        return sig.foot_force[:, -1] > self.task_cfg.observation.contact_force_threshold
+
+    def _observe(self, sig: Signals, geo: G.Geometry, rows) -> np.ndarray:
         if self.task_cfg.observation.frame == "world":
             # Ablation: the same quantities in the world frame (no terrain awareness).
-            z = np.tile([0.0, 0.0, 1.0], (len(v_n), 1))
-            wframe = G.support_frame(z, rot)
-            wv_n, wv_t = G.decompose_velocity(sig.lin_vel, wframe)
-            geo["obs"] = dict(n=z, clearance=G.clearance(
-                G.body_corners(sig.pos, rot, self.body_size), pts, z), v_n=wv_n, v_t=wv_t,
-                roll_pitch=G.roll_pitch(wframe, rot))
-        else:
-            geo["obs"] = dict(n=n, clearance=clear, v_n=v_n, v_t=v_t, roll_pitch=geo["roll_pitch"])
-        return geo
+            geo = G.world_geometry(geo, sig.pos, sig.lin_vel, self.body_size)
+        return O.observe(O.ObservationContext(
+            geo=geo, sig=sig, joint_dev=sig.joint_pos - self.q_nom, contact=self._contact(sig),
+            step_force=self.step_force[rows], peak_lin_acc=self.peak_lin[rows],
+            peak_ang_acc=self.peak_ang[rows]))
 
-    def _contact(self, sig: Signals):
+    def _touchdown(self, sig: Signals, geo: G.Geometry):
+        """Touchdown bookkeeping: first-contact speed and clearance, leg stroke since, the
+        minimum clearance and the phase label."""
         thr = self.task_cfg.observation.contact_force_threshold
-        return sig.foot_force[:, -1] > thr, sig.foot_force.mean(1)
-
-    def _observe(self, sig: Signals, geo: dict, rows) -> dict:
-        o = geo["obs"]
-        contact, force = self._contact(sig)
-        obs = {
-            "clearance": o["clearance"][:, None],
-            "support_dir": np.einsum("bji,bj->bi", geo["rot"], o["n"]),
-            "velocity_nt": np.concatenate([o["v_n"][:, None], o["v_t"]], -1),
-            "roll_pitch": o["roll_pitch"],
-            "ang_vel": sig.ang_vel,
-            "joint_pos": sig.joint_pos - self.q_nom,
-            "joint_vel": sig.joint_vel,
-            "foot_contact": contact.astype(float),
-            "foot_force": force * contact,   # contact-gated: no force reading in the air
-            "peak_acc": np.stack([self.peak_lin[rows], self.peak_ang[rows]], -1),
-        }
-        obs = {k: v.astype(np.float32) for k, v in obs.items()}
-        # Every stepper's observations come from here; one check of all of them per step.
-        if not np.isfinite(np.concatenate(list(obs.values()), -1)).all():
-            bad = [k for k, v in obs.items() if not np.isfinite(v).all()]
-            raise FloatingPointError(
-                f"non-finite observation {bad[0]!r}: the physics guard should have ended this "
-                "episode; check env.divergence_velocity and the contact parameters")
-        return obs
+        touch_now = (sig.foot_force > thr).any(axis=(1, 2))
+        first = touch_now & ~self.touched
+        self.td_speed[first] = np.abs(geo.v_n[first])
+        self.td_clearance[first] = geo.clearance[first]
+        self.touched |= touch_now
+        self.max_stroke = np.where(self.touched, np.maximum(
+            self.max_stroke, self.td_clearance - geo.clearance), 0.0)
+        self.min_clearance = np.minimum(self.min_clearance, geo.clearance)
+        self.phase = phase_update(self.phase, self.touched, geo.v_n,
+                                  self.task_cfg.phases.rest_velocity)
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
         """action (B, 12) in [-1, 1] as applied; sensordata (B, S, nsensordata)."""
-        cfg_t = self.task_cfg
+        t = self.task_cfg
         rows = slice(None)
         sig = extract(self.layout, sensordata, self.gravity)
         geo = self._geometry(sig, rows)
@@ -207,82 +182,48 @@ class LandingLogic:
         new_lin, new_ang = np.maximum(self.peak_lin, step_lin), np.maximum(self.peak_ang, step_ang)
         growth_lin, growth_ang = new_lin - self.peak_lin, new_ang - self.peak_ang
         self.peak_lin, self.peak_ang = new_lin, new_ang
+        self.step_force = sig.foot_force.mean(1)
+        self._touchdown(sig, geo)
 
-        contact, force = self._contact(sig)
-        thr = cfg_t.observation.contact_force_threshold
-        touch_now = (sig.foot_force > thr).any(axis=(1, 2))
-        first = touch_now & ~self.touched
-        self.td_speed[first] = np.abs(geo["v_n"][first])
-        self.td_clearance[first] = geo["clearance"][first]
-        self.touched |= touch_now
-        self.max_stroke = np.where(self.touched, np.maximum(
-            self.max_stroke, self.td_clearance - geo["clearance"]), 0.0)
-        self.min_clearance = np.minimum(self.min_clearance, geo["clearance"])
-        self.phase = phase_update(self.phase, self.touched, geo["v_n"], cfg_t.phases.rest_velocity)
-
-        # Terminations, each with its cause.
-        lim = cfg_t.limits
-        vmax = self.divergence_velocity
-        diverged = ~sig.finite | (np.abs(sig.lin_vel).max(-1) > vmax) | \
-            (np.abs(sig.ang_vel).max(-1) > vmax) | (np.abs(sig.joint_vel).max(-1) > vmax)
-        checks = [("physics", diverged),
-                  ("body_contact", (sig.torso_touch > 0).any(1)),
-                  ("lin_acc", step_lin > lim.lin_acc.abort),
-                  ("ang_acc", step_ang > lim.ang_acc.abort),
-                  ("tilt", geo["tilt"] > math.radians(lim.tilt_deg))]
-        cause = np.zeros(self.B, dtype=np.int64)
-        for name, hit in reversed(checks):
-            cause[hit] = CAUSE[name]
+        cause = failure_cause(TerminationContext(sig, geo, step_lin, step_ang), self.limits)
         failed = cause > 0
-
-        # Success: stability window held, and the legs really buffered the landing.
-        s = cfg_t.success
-        rp = np.abs(geo["roll_pitch"]).max(-1)
-        stable = (rp <= math.radians(s.roll_pitch_deg)) & (np.abs(geo["v_n"]) <= s.normal_velocity) \
-            & (np.linalg.norm(geo["v_t"], axis=-1) <= s.tangential_velocity) \
-            & (np.linalg.norm(sig.ang_vel, axis=-1) <= s.angular_velocity) \
-            & (geo["clearance"] >= s.min_clearance) & (contact.mean(-1) >= s.contact_ratio)
-        self.stable_steps = np.where(stable & self.touched, self.stable_steps + 1, 0)
-        buffered = self.buffering_sufficient()
-        succeeded = (self.stable_steps >= self.window_steps) & buffered & ~failed
+        contact = self._contact(sig)
+        stable = S.stable(geo, sig.ang_vel, contact.mean(-1), t.success)
+        self.stable_steps = S.hold_window(self.stable_steps, stable, self.touched)
+        buffered = S.buffering_sufficient(self.touched, self.max_stroke, self.td_speed,
+                                          t.limits.lin_acc.limit, t.buffering.stroke_fraction,
+                                          t.buffering.min_stroke)
+        succeeded = S.succeeded(self.stable_steps, self.window_steps, buffered, failed)
         cause[succeeded] = CAUSE["success"]
-
-        terminated = failed | (succeeded & bool(s.terminate))
+        terminated = failed | (succeeded & bool(t.success.terminate))
         truncated = (self.step_count >= self.episode_steps) & ~terminated
         cause[truncated & ~succeeded] = CAUSE["time_limit"]
-        done = terminated | truncated
 
         a = np.clip(action, -1.0, 1.0)
+        lim = t.limits
         ctx = StepContext(
             step_lin_acc=step_lin, step_ang_acc=step_ang, peak_lin_growth=growth_lin,
             peak_ang_growth=growth_ang, peak_lin_acc=self.peak_lin, peak_ang_acc=self.peak_ang,
             lin_limit=lim.lin_acc.limit, lin_abort=lim.lin_acc.abort,
             ang_limit=lim.ang_acc.limit, ang_abort=lim.ang_acc.abort,
-            v_n=geo["v_n"], v_t=geo["v_t"], roll_pitch=geo["roll_pitch"], ang_vel=sig.ang_vel,
-            clearance=geo["clearance"], joint_dev=sig.joint_pos - self.q_nom,
+            v_n=geo.v_n, v_t=geo.v_t, roll_pitch=geo.roll_pitch, ang_vel=sig.ang_vel,
+            clearance=geo.clearance, joint_dev=sig.joint_pos - self.q_nom,
             joint_vel=sig.joint_vel, torque=sig.torque.mean(1), action=a,
-            prev_action=self.prev_action, contact=contact, foot_force=force, done=done,
-            failed=failed, succeeded=succeeded)
+            prev_action=self.prev_action, contact=contact, foot_force=self.step_force,
+            done=terminated | truncated, failed=failed, succeeded=succeeded)
         reward, terms = self.reward_fn(ctx)
         obs = self._observe(sig, geo, rows)
         self.prev_action = a
 
-        rpd = np.degrees(geo["roll_pitch"])
+        rpd = np.degrees(geo.roll_pitch)
         info = {
             "step_lin_acc": step_lin, "step_ang_acc": step_ang,
             "peak_lin_acc": self.peak_lin.copy(), "peak_ang_acc": self.peak_ang.copy(),
-            "clearance": geo["clearance"], "min_clearance": self.min_clearance.copy(),
-            "base_height": sig.pos[:, 2] - geo["points"][:, :, 2].mean(1),
+            "clearance": geo.clearance, "min_clearance": self.min_clearance.copy(),
+            "base_height": sig.pos[:, 2] - geo.points[:, :, 2].mean(1),
             "compression": self.max_stroke.copy(), "roll": rpd[:, 0], "pitch": rpd[:, 1],
-            "ang_vel_norm": np.linalg.norm(sig.ang_vel, axis=-1), "v_n": geo["v_n"],
+            "ang_vel_norm": np.linalg.norm(sig.ang_vel, axis=-1), "v_n": geo.v_n,
             "contact_count": contact.sum(-1), "phase": self.phase.copy(),
             "cause": cause, "success": succeeded, "buffered": buffered,
         }
         return StepResult(obs, reward, terms, terminated, truncated, info)
-
-    def buffering_sufficient(self) -> np.ndarray:
-        """The legs compressed at least `stroke_fraction` of the stroke needed to stop the
-        touchdown speed at the linear-acceleration limit, v_td^2 / (2 a_limit)."""
-        b = self.task_cfg.buffering
-        need = b.stroke_fraction * self.td_speed ** 2 / (2 * self.task_cfg.limits.lin_acc.limit)
-        return self.touched & (self.max_stroke >= np.maximum(need, b.min_stroke))

@@ -1,0 +1,119 @@
+"""PPO from TorchRL parts (GAE, ClipPPOLoss) with the paper's PPO table, as an algorithm
+object: networks, normalizer, optimizer and the update; the loop is the runner's."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
+
+
+class PPO:
+    name = "ppo"
+
+    def __init__(self, algo_cfg, obs_size: int, device):
+        self.cfg = algo_cfg
+        self.device = torch.device(device)
+        self.actor, self.critic, self.normalizer = build_actor_critic(algo_cfg, obs_size,
+                                                                      device=self.device)
+        a = algo_cfg
+        self.loss_fn = ClipPPOLoss(self.actor, self.critic, clip_epsilon=a.clip_epsilon,
+                                   entropy_bonus=a.entropy_coef > 0, entropy_coeff=a.entropy_coef,
+                                   critic_coeff=a.value_coef, loss_critic_type="l2",
+                                   normalize_advantage=a.normalize_advantage)
+        self.gae = GAE(gamma=a.gamma, lmbda=a.gae_lambda, value_network=self.critic,
+                       average_gae=False)
+        self.optimizer = torch.optim.Adam(self.loss_fn.parameters(), lr=a.lr)
+        self._sampling = sampling_policy(self.actor)
+
+    # ---- policies ------------------------------------------------------------------------
+    def collection_policy(self):
+        # The actor's TanhNormal in one module (shared parameters): both collectors use it.
+        return self._sampling
+
+    def evaluation_policy(self):
+        return self.actor
+
+    # ---- learning ------------------------------------------------------------------------
+    def update(self, data: TensorDict) -> dict:
+        data = data.to(self.device)
+        if self.normalizer.count > 0:
+            # PPO sees rewards times algo.reward_scale (value targets of order 1).
+            data.set(("next", "reward"), data.get(("next", "reward")) * self.cfg.reward_scale)
+            stats = self._ppo_update(data)
+        else:
+            # A fresh run's first batch only seeds the normalizer (no loss rows): it was
+            # collected on raw observations (forces in newtons), and one Adam step on
+            # those moved the policy by an approximate KL of ~200, unlike any later update.
+            stats = {}
+        # Normalizer statistics advance after the update: the update saw the same
+        # normalization the batch was collected with.
+        self.normalizer.update(data[OBS_KEY])
+        return stats
+
+    def _ppo_update(self, data: TensorDict) -> dict:
+        algo, loss_fn, optim = self.cfg, self.loss_fn, self.optimizer
+        # The gradient-norm limit applies to each network on its own: a joint clip would let
+        # the critic's large early gradients shrink the actor's step to nothing.
+        groups = [list(self.actor.parameters()), list(self.critic.parameters())]
+        n = data.numel()
+        mb = min(int(algo.minibatch_size), n)
+        logs, epochs_done, stopped_early = [], 0, False
+        for epoch in range(int(algo.epochs)):
+            if epoch == 0 or algo.recompute_advantage:
+                with torch.no_grad():
+                    self.gae(data)
+                # Once GAE has run, the loss reads only root entries: the minibatches leave
+                # the next-step entries out of the shuffle.
+                flat = data.reshape(-1).exclude("next", "collector")
+            # One minibatch of the whole batch: the loss is a mean, shuffling changes nothing.
+            perm = torch.randperm(n) if mb < n else None
+            kls = []
+            for i in range(0, n - mb + 1, mb):
+                batch = flat if perm is None else flat[perm[i:i + mb]]
+                out = loss_fn(batch)
+                loss = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
+                optim.zero_grad()
+                loss.backward()
+                gn = max(float(torch.nn.utils.clip_grad_norm_(g, algo.max_grad_norm)) for g in groups)
+                optim.step()
+                kl = out.get("kl_approx", torch.tensor(float("nan"))).item()
+                kls.append(kl)
+                logs.append({"loss/objective": out["loss_objective"].item(),
+                             "loss/critic": out["loss_critic"].item(),
+                             "loss/approx_kl": kl,
+                             "loss/clip_fraction": out.get("clip_fraction", torch.tensor(float("nan"))).item(),
+                             "loss/entropy": out.get("entropy", torch.tensor(float("nan"))).item(),
+                             "loss/grad_norm": float(gn)})
+            epochs_done += 1
+            finite = [k for k in kls if math.isfinite(k)]
+            if finite and np.mean(finite) > algo.target_kl:
+                stopped_early = True
+                break
+        with torch.no_grad():
+            v, ret = data["state_value"].reshape(-1), data["value_target"].reshape(-1)
+            ev = 1.0 - torch.var(ret - v) / torch.var(ret).clamp(min=1e-8)
+        stats = {}
+        for k in logs[0]:
+            vals = [l[k] for l in logs if math.isfinite(l[k])]
+            stats[k] = float(np.mean(vals)) if vals else None
+        stats.update({"loss/explained_variance": float(ev), "loss/epochs": epochs_done,
+                      "loss/kl_early_stop": stopped_early,
+                      "action_std": float(data["scale"].mean()) if "scale" in data.keys() else None})
+        return stats
+
+    # ---- state ---------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        if with_optimizer and state.get("optimizer") is not None:
+            self.optimizer.load_state_dict(state["optimizer"])

@@ -1,0 +1,53 @@
+"""Policies that are not being trained: the nominal posture (the zero-residual baseline), a
+trained checkpoint's deterministic actor, and the evaluation loop they all run through. A
+classical controller is one more TensorDictModule here (observation -> action)."""
+from __future__ import annotations
+
+import torch
+from omegaconf import OmegaConf
+from tensordict.nn import TensorDictModule
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
+
+from lunar_exp.rl.models import OBS_KEY, sampling_policy
+from lunar_exp.sim.names import N_JOINTS
+
+
+class NominalPolicy(TensorDictModule):
+    """Zero residual: the nominal PD posture alone (the baseline)."""
+
+    def __init__(self):
+        super().__init__(lambda x: torch.zeros(*x.shape[:-1], N_JOINTS, dtype=x.dtype),
+                         in_keys=[OBS_KEY], out_keys=["action"])
+
+
+def checkpoint_policy(path, cfg=None):
+    """-> (the checkpoint's algorithm, its evaluation policy, description). With cfg, the
+    checkpoint must fit that config's robot (lunar_exp.rl.checkpoint.load)."""
+    from lunar_exp.rl import checkpoint as ckpt_io
+    from lunar_exp.rl.algorithms import make_algorithm
+    from lunar_exp.task import observations as O
+
+    ck = ckpt_io.load(path, cfg)
+    algo = make_algorithm(OmegaConf.create(ck["config"]["algo"]), O.SIZE, "cpu")
+    algo.load_state_dict(ck["state"], with_optimizer=False)
+    return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
+
+
+@torch.no_grad()
+def evaluate_policy(env, policy, episodes_needed: int, max_steps: int) -> list[dict]:
+    """Deterministic rollouts of a (batched) env until each env finished one episode; the
+    first episode of each env, in env order."""
+    from lunar_exp.envs.batched import BatchedLandingEnv
+    from lunar_exp.rl.collect import evaluate_rollout
+    from lunar_exp.rl.episodes import first_episodes
+
+    if isinstance(env, BatchedLandingEnv):
+        if isinstance(policy, ProbabilisticActor):
+            policy = sampling_policy(policy)
+        td = evaluate_rollout(env, policy, max_steps)
+    else:
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            td = env.rollout(max_steps, policy, break_when_any_done=False, auto_reset=True)
+    eps = first_episodes(td, env.batch_size[0], env.reward_term_names)
+    return eps[:episodes_needed]

@@ -1,0 +1,174 @@
+"""The training runner: owns the loop, the evaluation cadence, stop handling (SIGINT/SIGTERM),
+checkpoints and logging; the algorithm (lunar_exp.rl.algorithms, chosen by algo.name) owns
+the networks and the update."""
+from __future__ import annotations
+
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.collectors import Collector
+from tqdm import tqdm
+
+from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.rl.algorithms import make_algorithm
+from lunar_exp.rl.collect import BatchedCollector
+from lunar_exp.rl.episodes import EpisodeTracker, summarize
+from lunar_exp.rl.models import obs_size
+from lunar_exp.rl.policies import evaluate_policy
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+class _checkpoint_on_crash:
+    """An exception out of the training loop still leaves last.pt behind."""
+
+    def __init__(self, save):
+        self.save = save
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and issubclass(exc_type, Exception):
+            self.save("last.pt")
+        return False
+
+
+class _Stop:
+    """SIGINT/SIGTERM -> finish the current iteration, checkpoint, close loggers."""
+
+    def __init__(self):
+        self.requested = None
+        self._old = {}
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.requested = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def make_collector(env, policy, kind: str, frames_per_batch: int, total_frames: int, device):
+    """algo.collector: the BatchedCollector (batched env, CPU policy) or torchrl's Collector;
+    both yield the same batches."""
+    from lunar_exp.envs.batched import BatchedLandingEnv
+
+    fast = isinstance(env, BatchedLandingEnv) and device.type == "cpu"
+    if kind == "batched" or (kind == "auto" and fast):
+        if not fast:
+            raise ValueError("algo.collector=batched: needs env.backend=batched and a CPU policy")
+        return BatchedCollector(env, policy, frames_per_batch, total_frames)
+    # The policy is feed-forward: it needs no env transforms (no InitTracker).
+    return Collector(env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
+                     device=device, auto_register_policy_transforms=False)
+
+
+def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
+    """Train algo.name; returns the final summary. Checkpoints land in run_dir/checkpoints."""
+    algo_cfg = cfg.algo
+    # Few torch threads while collecting (algo.collect_threads): the policy call is small, and
+    # idle OpenMP threads spin and steal the cores MuJoCo's rollout threads need. The update
+    # uses cfg.threads.
+    torch.set_num_threads(algo_cfg.collect_threads)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    device = resolve_device(cfg.device)
+    ckpt_dir = Path(run_dir) / "checkpoints"
+
+    revision = ckpt_io.git_revision()          # the code this process runs
+    start = ckpt_io.load(cfg.resume, cfg) if cfg.resume else None
+    eval_rand = scenario_randomization(cfg)
+    env = make_env(cfg, algo_cfg.num_envs, seed=cfg.seed,
+                   randomization=eval_rand if cfg.train_on_scenario else None)
+    # Every evaluation of every run with the same eval.seed scores the same episodes.
+    eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.eval.seed, randomization=eval_rand,
+                        purpose="eval")
+    algorithm = make_algorithm(algo_cfg, obs_size(env.observation_spec), device)
+    frames, iteration, best = 0, 0, -math.inf
+    if start is not None:
+        algorithm.load_state_dict(start["state"])
+        frames, iteration = start["frames"], start["iteration"]
+        best = start["extra"].get("best_eval_return", -math.inf)
+
+    remaining = int(algo_cfg.total_frames) - frames
+    summary = {"frames": frames, "iteration": iteration}
+    if remaining <= 0:
+        env.close(), eval_env.close()
+        return summary
+    fpb = int(algo_cfg.frames_per_batch)
+    collector = make_collector(env, algorithm.collection_policy(), algo_cfg.collector, fpb,
+                               math.ceil(remaining / fpb) * fpb, device)
+    tracker = EpisodeTracker(algo_cfg.num_envs, env.reward_term_names)
+    recent: list[dict] = []
+    bar = tqdm(total=int(algo_cfg.total_frames), initial=frames, unit="frame",
+               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    t_start = t_prev = time.time()
+    frames_at_start = frames
+
+    def save(name, eval_return=None):
+        ckpt_io.save(ckpt_dir / name, cfg=cfg, algorithm=algorithm, frames=frames,
+                     iteration=iteration,
+                     extra={"best_eval_return": best, "eval_return": eval_return},
+                     revision=revision)
+
+    stop_reason = "total_frames"
+    with _Stop() as stop, _checkpoint_on_crash(save):
+        for data in collector:
+            finished = tracker.update(data)        # episode metrics in the reward's own units
+            recent = (recent + finished)[-100:]
+            torch.set_num_threads(cfg.threads)
+            stats = algorithm.update(data)
+            torch.set_num_threads(algo_cfg.collect_threads)
+            frames += data.numel()     # counted once used: a checkpoint never skips a batch
+            iteration += 1
+            collector.update_policy_weights_()
+            now = time.time()
+            row = {"iteration": iteration, **stats,
+                   "fps": data.numel() / max(now - t_prev, 1e-9),       # collection + update
+                   "fps_total": (frames - frames_at_start) / (now - t_start)}
+            t_prev = now
+            row.update({f"train/{k}": v for k, v in summarize(finished).items()})
+            row["train/recent_return"] = float(np.mean([e["return"] for e in recent])) if recent else None
+            row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
+            last = frames >= int(algo_cfg.total_frames) or stop.requested is not None
+            if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
+                eval_env.set_seed(cfg.eval.seed)   # every evaluation scores the same episodes
+                ev = summarize(evaluate_policy(eval_env, algorithm.evaluation_policy(),
+                                               cfg.eval.episodes, int(cfg.env.episode_steps)))
+                row.update({f"eval/{k}": v for k, v in ev.items()})
+                if ev["return"] > best:
+                    best = ev["return"]
+                    save("best.pt", ev["return"])
+            logger.log(row, step=frames)
+            bar.update(data.numel())
+            bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
+            if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:
+                save(f"iter_{iteration:06d}.pt")
+            summary = row
+            if stop.requested is not None:
+                stop_reason = stop.requested
+                break
+    bar.close()
+    save("last.pt")
+    if stop_reason == "total_frames":
+        save("final.pt")
+    collector.shutdown()   # closes env
+    eval_env.close()
+    return {**summary, "frames": frames, "iteration": iteration, "stopped_by": stop_reason,
+            "wall_time_s": time.time() - t_start,
+            "fps_total": (frames - frames_at_start) / max(time.time() - t_start, 1e-9)}

@@ -1,0 +1,141 @@
+"""The one model builder: conf -> compiled MuJoCo model and what every stepper needs to drive it.
+
+Both steppers start here: the composer task builds its entities with `build_arena` and
+describes the model composer compiled with `describe`; the batched stepper compiles the same
+arena itself with `build_model`. Nothing else compiles MJCF or resolves names to ids.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from lunar_exp.config import substeps
+from lunar_exp.sim import names as N
+from lunar_exp.sim.episode import Episode, apply_episode, place_robot
+from lunar_exp.sim.robot import LunarQuadruped
+from lunar_exp.sim.surface import BURIED_DEPTH
+from lunar_exp.sim.terrain import LunarTerrain
+from lunar_exp.task.signals import SensorLayout
+
+
+class ModelIndex:
+    """Ids and addresses resolved once by name from a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel):
+        prefix = self._robot_prefix(model)
+        self.prefix = prefix
+
+        def rid(kind, name):
+            i = mujoco.mj_name2id(model, kind, prefix + name)
+            if i < 0:
+                raise KeyError(f"model has no {kind.name} named {prefix + name!r}")
+            return i
+
+        g = mujoco.mjtObj
+        self.torso = rid(g.mjOBJ_BODY, N.TORSO)
+        self.torso_geom = rid(g.mjOBJ_GEOM, N.TORSO_GEOM)
+        free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        if len(free) != 1:
+            raise ValueError("the landing model needs exactly one free joint (the robot's)")
+        self.free_qpos = model.jnt_qposadr[free[0]]
+        self.free_dof = model.jnt_dofadr[free[0]]
+        self.joint_qpos = np.array([model.jnt_qposadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
+        self.joint_dof = np.array([model.jnt_dofadr[rid(g.mjOBJ_JOINT, j)] for j in N.JOINTS])
+        self.actuators = np.array([rid(g.mjOBJ_ACTUATOR, N.actuator(j)) for j in N.JOINTS])
+        self.feet = np.array([rid(g.mjOBJ_GEOM, N.foot_geom(leg)) for leg in N.LEGS])
+        self.foot_sites = np.array([rid(g.mjOBJ_SITE, N.foot_site(leg)) for leg in N.LEGS])
+        self.plane = mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.TERRAIN_PLANE)
+        self.terrain_body = mujoco.mj_name2id(model, g.mjOBJ_BODY, N.TERRAIN_BODY)
+        rocks = []
+        while (i := mujoco.mj_name2id(model, g.mjOBJ_GEOM, N.protrusion(len(rocks)))) >= 0:
+            rocks.append(i)
+        self.rocks = np.array(rocks, dtype=int)
+        self.terrain = np.array([self.plane, *rocks], dtype=int)
+        self.robot_geoms = np.array([i for i in range(model.ngeom) if model.geom_bodyid[i]
+                                     not in (0, self.terrain_body)], dtype=int)
+        # Knee motors act on the PFBM tendon (q_hip_pitch + q_knee); others on their joint.
+        self.knee_slots = np.array([k for k, j in enumerate(N.JOINTS) if j.endswith("knee_pitch")])
+
+    @staticmethod
+    def _robot_prefix(model) -> str:
+        for b in range(model.nbody):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+            if name == N.TORSO or name.endswith("/" + N.TORSO):
+                return name[: -len(N.TORSO)]
+        raise KeyError(f"no body named {N.TORSO!r} in the model")
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """A compiled landing model and its fixed facts; every stepper's models are copies of
+    `model` (per-episode edits touch only mass, terrain pose, rocks and soil fields)."""
+    model: mujoco.MjModel
+    index: ModelIndex
+    layout: SensorLayout
+    calibration: float          # N/m of foot-soil stiffness per unit of direct solref stiffness
+    substeps: int               # physics steps per control step
+
+
+def build_arena(cfg) -> LunarTerrain:
+    """The arena (conf/env) with the robot (conf/robot) attached by a free joint."""
+    arena = LunarTerrain(cfg.env)
+    arena.add_free_entity(LunarQuadruped(cfg.robot))
+    return arena
+
+
+def describe(model: mujoco.MjModel, cfg) -> CompiledModel:
+    """Name index, sensor layout, contact calibration and substeps of a compiled model."""
+    index = ModelIndex(model)
+    return CompiledModel(model=model, index=index,
+                         layout=SensorLayout.from_model(model, index.prefix),
+                         calibration=calibrate_contact(model, cfg.robot),
+                         substeps=substeps(cfg.env))
+
+
+def build_model(cfg) -> CompiledModel:
+    """Compile the arena exactly as composer does (mjcf.Physics.from_mjcf_model) and describe
+    it; the returned model is a standalone copy (no composer, no Physics kept alive)."""
+    physics = mjcf.Physics.from_mjcf_model(build_arena(cfg).mjcf_model)
+    model = copy.deepcopy(physics.model.ptr)
+    del physics
+    return describe(model, cfg)
+
+
+def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
+                      reference_stiffness: float = 2000.0) -> float:
+    """N/m of foot-soil stiffness per unit of MuJoCo's direct solref stiffness, measured on this
+    robot: stand it on flat ground with a reference solref and divide the mean foot load by the
+    mean foot sinkage. MuJoCo scales direct solref by each contact's compile-time effective
+    mass, so the factor is a property of the compiled robot, not of a test block."""
+    model = copy.deepcopy(model)
+    data = mujoco.MjData(model)
+    idx = ModelIndex(model)
+    ep = Episode(total_mass=robot_cfg.total_mass, inertia_scale=1.0, com_offset=np.zeros(2),
+                 vertical_velocity=0.0, horizontal_velocity=0.0, horizontal_direction=0.0,
+                 slope=0.0, slope_azimuth=0.0, protrusion_count=0, friction_angle=45.0,
+                 stiffness_modulus=1.0, initial_gap=0.005, attitude_jitter=0.0, jitter_axis=0.0,
+                 rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (len(idx.rocks), 1)))
+    apply_episode(model, idx, ep, robot_cfg, damping_ratio=1.0, calibration=1.0)
+    model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
+    place_robot(model, data, idx, ep, robot_cfg)
+    n = int(seconds / model.opt.timestep)
+    depth, force = [], []
+    f6 = np.zeros(6)
+    for i in range(n):
+        mujoco.mj_step(model, data)
+        if i < n // 2:
+            continue
+        for c in range(data.ncon):
+            if data.contact.geom1[c] in idx.feet or data.contact.geom2[c] in idx.feet:
+                mujoco.mj_contactForce(model, data, c, f6)
+                depth.append(-data.contact.dist[c])
+                force.append(f6[0])
+    if not depth or np.mean(depth) <= 0:
+        raise RuntimeError("contact calibration: the robot did not stand on its feet")
+    return float(np.mean(force) / (np.mean(depth) * reference_stiffness))
+

@@ -1,0 +1,104 @@
+"""The paper's episode metrics (7.2): one accumulator and one table of what is reported.
+
+`EpisodeMetrics` turns the per-step diagnostics of N envs into one record per finished episode;
+training (episodes spanning collector batches), evaluation and the analysis scripts all feed
+it. `METRICS` is the one list of reported metrics, with labels and formats: eval.md, the
+report and the console summary read it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lunar_exp.task.terminations import CAUSES
+
+# Running statistics over the steps of an episode: name -> (diagnostic, reduction, start).
+_RUNNING = {
+    "min_base_height": ("base_height", np.minimum, np.inf),
+    "max_ang_vel": ("ang_vel_norm", np.maximum, 0.0),
+    "max_abs_roll": ("roll", lambda m, x: np.maximum(m, np.abs(x)), 0.0),
+    "max_abs_pitch": ("pitch", lambda m, x: np.maximum(m, np.abs(x)), 0.0),
+}
+# Taken from the episode's last step (the task's diagnostics already hold episode extremes).
+_FINAL = ("peak_lin_acc", "peak_ang_acc", "min_clearance", "compression")
+# The diagnostics an accumulator reads.
+READS = ("step_lin_acc", "step_ang_acc", "cause", "success", *_FINAL,
+         *(key for key, _, _ in _RUNNING.values()))
+
+# (episode metric, label, format): the reported table, in order.
+METRICS = (
+    ("success_rate", "success rate", "{:.2f}"),
+    ("return", "evaluation return", "{:.1f}"),
+    ("length", "episode length (steps)", "{:.0f}"),
+    ("peak_lin_acc", "episode-peak linear acc (m/s^2)", "{:.3f}"),
+    ("peak_ang_acc", "episode-peak angular acc (rad/s^2)", "{:.3f}"),
+    ("mean_step_lin_acc", "mean step-peak linear acc (m/s^2)", "{:.3f}"),
+    ("mean_step_ang_acc", "mean step-peak angular acc (rad/s^2)", "{:.3f}"),
+    ("min_base_height", "minimum base height (m)", "{:.3f}"),
+    ("min_clearance", "minimum clearance (m)", "{:.3f}"),
+    ("compression", "maximum compression (m)", "{:.3f}"),
+    ("max_ang_vel", "max angular velocity norm (rad/s)", "{:.3f}"),
+    ("max_abs_roll", "max abs roll (deg)", "{:.2f}"),
+    ("max_abs_pitch", "max abs pitch (deg)", "{:.2f}"),
+)
+
+
+class EpisodeMetrics:
+    """Per-env running sums; `update` takes [N, T] arrays of consecutive steps."""
+
+    def __init__(self, num_envs: int, term_names):
+        self.N = num_envs
+        self.term_names = list(term_names)
+        self.ret = np.zeros(num_envs)
+        self.length = np.zeros(num_envs, dtype=np.int64)
+        self.sum_lin = np.zeros(num_envs)
+        self.sum_ang = np.zeros(num_envs)
+        self.terms = {k: np.zeros(num_envs) for k in self.term_names}
+        self.run = {k: np.full(num_envs, start) for k, (_, _, start) in _RUNNING.items()}
+
+    def _clear(self, rows):
+        for v in (self.ret, self.length, self.sum_lin, self.sum_ang, *self.terms.values()):
+            v[rows] = 0
+        for k, (_, _, start) in _RUNNING.items():
+            self.run[k][rows] = start
+
+    def update(self, reward: np.ndarray, done: np.ndarray, diag: dict, terms: dict
+               ) -> list[tuple[int, dict]]:
+        """reward, done: [N, T]; diag: diagnostic name -> [N, T] (at least READS); terms: reward
+        term -> [N, T]. Returns (env index, episode record) for each episode that ended."""
+        finished = []
+        for t in range(reward.shape[1]):
+            self.ret += reward[:, t]
+            self.length += 1
+            self.sum_lin += diag["step_lin_acc"][:, t]
+            self.sum_ang += diag["step_ang_acc"][:, t]
+            for k in self.term_names:
+                self.terms[k] += terms[k][:, t]
+            for name, (key, op, _) in _RUNNING.items():
+                self.run[name] = op(self.run[name], diag[key][:, t])
+            for i in np.flatnonzero(done[:, t]):
+                ep = {"return": float(self.ret[i]), "length": int(self.length[i]),
+                      "success": bool(diag["success"][i, t]),
+                      "cause": CAUSES[int(diag["cause"][i, t])],
+                      "mean_step_lin_acc": float(self.sum_lin[i] / self.length[i]),
+                      "mean_step_ang_acc": float(self.sum_ang[i] / self.length[i])}
+                ep.update({k: float(diag[k][i, t]) for k in _FINAL})
+                ep.update({k: float(v[i]) for k, v in self.run.items()})
+                ep.update({f"terms/{k}": float(v[i]) for k, v in self.terms.items()})
+                finished.append((int(i), ep))
+            self._clear(done[:, t])
+        return finished
+
+
+def summarize(episodes: list[dict]) -> dict:
+    """Means of the numeric metrics, success rate and the share of each termination cause."""
+    if not episodes:
+        return {}
+    out = {"episodes": len(episodes)}
+    for k in episodes[0]:
+        if k == "cause":
+            continue
+        vals = np.array([e[k] for e in episodes], dtype=float)
+        out[k if k != "success" else "success_rate"] = float(vals.mean())
+    for c in CAUSES[1:]:
+        out[f"cause/{c}"] = float(np.mean([e["cause"] == c for e in episodes]))
+    return out

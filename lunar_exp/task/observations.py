@@ -1,0 +1,80 @@
+"""The policy's observation (paper 6.2.1) as registered terms: name, size, function.
+
+The observation is one flat float32 vector per env, the terms concatenated in table order;
+`LAYOUT` names its slices, and the network's input size is `SIZE`. To add an observation, add
+one row to `TERMS` (checkpoints record the layout and refuse another one).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from lunar_exp.sim import names as N
+from lunar_exp.task.geometry import Geometry
+from lunar_exp.task.signals import Signals
+
+
+@dataclass
+class ObservationContext:
+    """What an observation term may read, batched (B, ...)."""
+    geo: Geometry              # in the observed frame (terrain, or world for the ablation)
+    sig: Signals               # the current reading (its last substep)
+    joint_dev: np.ndarray      # (B, 12) q - q_nominal
+    contact: np.ndarray        # (B, 4) bool, foot normal force above the threshold now
+    step_force: np.ndarray     # (B, 4) mean foot normal force over the last control step, N
+    peak_lin_acc: np.ndarray   # (B,) episode peaks so far
+    peak_ang_acc: np.ndarray
+
+
+@dataclass(frozen=True)
+class ObservationTerm:
+    name: str
+    size: int
+    fn: Callable[[ObservationContext], np.ndarray]     # -> (B, size)
+
+
+TERMS = (
+    ObservationTerm("clearance", 1, lambda c: c.geo.clearance[:, None]),
+    # the support direction seen from the body: world n in body coordinates, R^T n
+    ObservationTerm("support_dir", 3, lambda c: np.einsum("bji,bj->bi", c.geo.rot, c.geo.n)),
+    ObservationTerm("velocity_nt", 3, lambda c: np.concatenate([c.geo.v_n[:, None], c.geo.v_t], -1)),
+    ObservationTerm("roll_pitch", 2, lambda c: c.geo.roll_pitch),
+    ObservationTerm("ang_vel", 3, lambda c: c.sig.ang_vel),                # body frame
+    ObservationTerm("joint_pos", N.N_JOINTS, lambda c: c.joint_dev),
+    ObservationTerm("joint_vel", N.N_JOINTS, lambda c: c.sig.joint_vel),
+    ObservationTerm("foot_contact", 4, lambda c: c.contact),
+    # contact-gated: no force reading in the air
+    ObservationTerm("foot_force", 4, lambda c: c.step_force * c.contact),
+    ObservationTerm("peak_acc", 2, lambda c: np.stack([c.peak_lin_acc, c.peak_ang_acc], -1)),
+)
+
+OBSERVATIONS = {t.name: t.size for t in TERMS}           # name -> size, in layout order
+LAYOUT: dict[str, slice] = {}
+_start = 0
+for _t in TERMS:
+    LAYOUT[_t.name] = slice(_start, _start + _t.size)
+    _start += _t.size
+SIZE = _start
+del _start, _t
+
+
+def observe(ctx: ObservationContext) -> np.ndarray:
+    """(B, SIZE) float32. A non-finite value is an error: the physics guard should have ended
+    the episode before any observation could be NaN."""
+    B = ctx.geo.v_n.shape[0]
+    out = np.empty((B, SIZE), dtype=np.float32)
+    for t in TERMS:
+        out[:, LAYOUT[t.name]] = t.fn(ctx)
+    if not np.isfinite(out).all():
+        bad = next(k for k, s in LAYOUT.items() if not np.isfinite(out[:, s]).all())
+        raise FloatingPointError(
+            f"non-finite observation {bad!r}: the physics guard should have ended this "
+            "episode; check env.divergence_velocity and the contact parameters")
+    return out
+
+
+def split(flat):
+    """Flat observations (..., SIZE), numpy or torch -> {name: view (..., size)}."""
+    return {k: flat[..., s] for k, s in LAYOUT.items()}
