@@ -50,8 +50,8 @@ def main():
         try:
             td = env.step(td.set("action", torch.rand(args.envs, 12) * 2 - 1))
             done = td["next", "done"].reshape(-1)
-            for c in td["next", "info", "cause"].reshape(-1)[done].tolist():
-                causes[CAUSES[c]] += 1
+            for c in env.diagnostic(td["next", "diagnostics"], "cause")[done].tolist():
+                causes[CAUSES[int(c)]] += 1
             episodes += int(done.sum())
             steps += args.envs
             td = step_mdp(td)

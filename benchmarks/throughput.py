@@ -94,7 +94,7 @@ def actor(cfg, fast: bool):
 def ppo_fps(iterations: int, *overrides) -> tuple[float, float]:
     """-> (frames/s over the whole run, frames/s of the iterations alone: no evaluation)."""
     from lunar_exp.rl.logger import RunLogger
-    from lunar_exp.rl.ppo import train
+    from lunar_exp.rl.runner import train
 
     c = compose(["wandb.mode=disabled", "checkpoint.every=0", *overrides])
     c.algo.total_frames = int(c.algo.frames_per_batch) * iterations

@@ -13,6 +13,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from lunar_exp.config import CONF_DIR
 from lunar_exp.validate import ConfigError, validate
 
 MAX_BATCH = 64
@@ -90,7 +91,7 @@ def markdown(result: dict, columns: dict | None = None) -> str:
     return f"{title}\n\n" + "\n".join(rows) + "\n"
 
 
-@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         validate(cfg)

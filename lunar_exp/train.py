@@ -12,6 +12,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from lunar_exp.config import CONF_DIR
 from lunar_exp.validate import ConfigError, validate
 
 
@@ -68,7 +69,7 @@ def _sweep_group() -> tuple[dict, str | None]:
     return choices, group
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         validate(cfg)

@@ -1,0 +1,84 @@
+"""The public Python API: the landing task as a TorchRL env or a dm_control environment, and a
+trained policy as a plain callable. Re-exported by `lunar_exp`.
+
+    import lunar_exp
+    env = lunar_exp.make_env(["env.slope=8"], num_envs=4, seed=0)   # TorchRL EnvBase, [4]
+    dm_env = lunar_exp.make_composer_env(["randomization=none"])   # composer.Environment
+    policy = lunar_exp.load_policy("outputs/.../checkpoints/best.pt")
+    action = policy(env.reset()["observation"])
+
+`overrides` are Hydra overrides of conf/config.yaml, as on the command line; a malformed
+config raises lunar_exp.validate.ConfigError (one line naming the key) before anything is
+built.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+
+def _config(overrides):
+    from lunar_exp.config import compose
+    from lunar_exp.validate import validate
+
+    if isinstance(overrides, str):
+        raise TypeError("overrides: a list of Hydra overrides, e.g. ['env.slope=8']")
+    cfg = compose(list(overrides))
+    validate(cfg)
+    return cfg
+
+
+def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str | None = None,
+             device="cpu"):
+    """The landing task as a TorchRL `EnvBase` of batch size [num_envs].
+
+    backend: "batched" (N MuJoCo models stepped in C threads; the default of conf/env) or
+    "composer" (the dm_control reference, one composer env per row). Both give the same
+    episodes for the same seed. Observations: "observation" (N, D) float32, the policy's
+    input, and its named slices (env.observation_layout); "reward_terms" and "diagnostics"
+    (names: env.reward_term_names, env.diagnostic_names) can be dropped with
+    ExcludeTransform("reward_terms", "diagnostics")."""
+    from lunar_exp.envs.factory import make_env as _make
+
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs={num_envs!r}: must be a positive integer")
+    cfg = _config(overrides)
+    return _make(cfg, num_envs, seed=seed, backend=backend, device=torch.device(device))
+
+
+def make_composer_env(overrides=(), seed: int | None = 0):
+    """The landing task as a dm_control `composer.Environment` (dm_env API): its episodes
+    are those of env 0 of `make_env(overrides, seed=seed)`."""
+    from lunar_exp.envs.composer_env import make_composer_env as _make
+
+    return _make(_config(overrides), seed=seed)
+
+
+class Policy(nn.Module):
+    """A trained policy, deterministic: flat observation (..., D) -> action (..., 12) in
+    [-1, 1]. Called with a TensorDict it reads "observation" and writes "action", so it can
+    drive `env.rollout(n, policy)`."""
+
+    def __init__(self, actor, description: str):
+        super().__init__()
+        from lunar_exp.rl.export import DeterministicActor
+
+        self.net = DeterministicActor(actor)
+        self.description = description
+
+    @torch.no_grad()
+    def forward(self, obs):
+        if isinstance(obs, torch.Tensor):
+            return self.net(obs)
+        obs.set("action", self.net(obs.get("observation")))
+        return obs
+
+
+def load_policy(path) -> Policy:
+    """A checkpoint written by training (checkpoints/*.pt) as a `Policy`."""
+    from lunar_exp.rl.policies import checkpoint_policy
+
+    _, actor, desc = checkpoint_policy(Path(path))
+    return Policy(actor, desc)
