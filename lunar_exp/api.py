@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from torch import nn
+from tensordict.nn import TensorDictModuleBase
 
 
 def _config(overrides):
@@ -56,10 +56,12 @@ def make_composer_env(overrides=(), seed: int | None = 0):
     return _make(_config(overrides), seed=seed)
 
 
-class Policy(nn.Module):
+class Policy(TensorDictModuleBase):
     """A trained policy, deterministic: flat observation (..., D) -> action (..., 12) in
     [-1, 1]. Called with a TensorDict it reads "observation" and writes "action", so it can
-    drive `env.rollout(n, policy)`."""
+    drive `env.rollout(n, policy)` or a torchrl Collector."""
+
+    in_keys, out_keys = ["observation"], ["action"]
 
     def __init__(self, actor, description: str):
         super().__init__()
