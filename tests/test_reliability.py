@@ -46,11 +46,36 @@ def test_corrupt_or_incompatible_checkpoint_refused(tmp_path):
     with pytest.raises(ckpt_io.CheckpointError, match="unreadable"):
         ckpt_io.load(bad)
     run(compose(TINY), tmp_path / "r", progress=False)
-    ck = torch.load(tmp_path / "r" / "checkpoints" / "final.pt", weights_only=False)
+    ck = torch.load(tmp_path / "r" / "checkpoints" / "final.pt", weights_only=True)
     ck["observations"] = {**ck["observations"], "clearance": 2}
     torch.save(ck, tmp_path / "other_obs.pt")
     with pytest.raises(ckpt_io.CheckpointError, match="trained on observations"):
         ckpt_io.load(tmp_path / "other_obs.pt")
+    # A format-1 checkpoint (before algorithms were named) still loads, as PPO.
+    ck = torch.load(tmp_path / "r" / "checkpoints" / "final.pt", weights_only=True)
+    old = {**{k: v for k, v in ck.items() if k not in ("algorithm", "state")}, **ck["state"],
+           "format": 1}
+    torch.save(old, tmp_path / "format1.pt")
+    loaded = ckpt_io.load(tmp_path / "format1.pt")
+    assert loaded["algorithm"] == "ppo" and loaded["state"].keys() == ck["state"].keys()
+
+
+class _Payload:
+    """A pickle that runs code when loaded (what a crafted checkpoint would carry)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_loading_a_crafted_checkpoint_runs_no_code(tmp_path):
+    marker = tmp_path / "pwned"
+    torch.save({"format": 2, "payload": _Payload(marker)}, tmp_path / "evil.pt")
+    with pytest.raises(ckpt_io.CheckpointError, match="unreadable"):
+        ckpt_io.load(tmp_path / "evil.pt")
+    assert not marker.exists()
 
 
 def test_atomic_save_leaves_no_partial_file(tmp_path, monkeypatch):
