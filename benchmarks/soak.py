@@ -19,7 +19,7 @@ from torchrl.envs.utils import step_mdp
 
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import make_env, scenario_randomization
-from lunar_exp.task.landing import CAUSES
+from lunar_exp.task.terminations import CAUSES
 
 OUT = Path(__file__).resolve().parent / "results"
 
