@@ -9,4 +9,4 @@ episodes: 32
 export: false                 # also write the actor as TorchScript (actor.pt)
 hydra:
   run:
-    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}_${scenario.name}_${policy}
+    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${scenario.name}_${policy}

@@ -16,7 +16,7 @@ from lunar_exp.analysis.touchdowns import contact_intervals
 from lunar_exp.config import compose
 from lunar_exp.envs.composer_env import make_composer_env
 from lunar_exp.sim import names as N
-from lunar_exp.task.landing import CAUSES
+from lunar_exp.task.terminations import CAUSES
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = [(0.3, 0.0), (0.3, 8.0), (0.8, 0.0), (0.8, 8.0)]

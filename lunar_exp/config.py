@@ -5,12 +5,16 @@ from pathlib import Path
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 def compose(overrides=(), config_name: str = "config") -> DictConfig:
+    if GlobalHydra.instance().is_initialized():
+        # Inside a running Hydra app (a job, a launcher's worker): its search path is ours.
+        return hydra_compose(config_name=config_name, overrides=list(overrides))
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=list(overrides))
 

@@ -4,7 +4,6 @@ Scores a policy on a scenario with a deterministic policy; writes eval.json (sum
 episode) and eval.md (the paper's 7.2 metrics) into the run dir."""
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -13,8 +12,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from lunar_exp import jsonio
 from lunar_exp.config import CONF_DIR
-from lunar_exp.validate import ConfigError, validate
+from lunar_exp.rundir import new_path, write_new
+from lunar_exp.validate import ConfigError, check_checkpoint, validate
 
 MAX_BATCH = 64
 
@@ -53,25 +54,14 @@ def evaluate(cfg, out_dir: Path) -> dict:
               "summary": summary, "episodes": episodes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_new(out_dir / "eval.json", json.dumps(result, indent=2))
-    _write_new(out_dir / "eval.md", markdown(result))
+    write_new(out_dir / "eval.json", jsonio.dumps(result, indent=2))
+    write_new(out_dir / "eval.md", markdown(result))
     if cfg.export and cfg.policy == "checkpoint":
         from lunar_exp.rl.export import export_actor
 
-        export_actor(policy, out_dir / "actor.pt")
+        export_actor(policy, new_path(out_dir / "actor.pt"))
     print(markdown(result))
     return result
-
-
-def _write_new(path: Path, text: str):
-    """Never overwrite an earlier result: a second write goes to name.1.ext, name.2.ext, ..."""
-    p, i = path, 0
-    while p.exists():
-        i += 1
-        p = path.with_name(f"{path.stem}.{i}{path.suffix}")
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(p)
 
 
 def markdown(result: dict, columns: dict | None = None) -> str:
@@ -91,24 +81,31 @@ def markdown(result: dict, columns: dict | None = None) -> str:
     return f"{title}\n\n" + "\n".join(rows) + "\n"
 
 
+def check(cfg) -> None:
+    """The evaluate-only keys (validate() checks the rest)."""
+    if cfg.policy not in ("checkpoint", "nominal"):
+        raise ConfigError(f"policy={cfg.policy!r}: allowed ['checkpoint', 'nominal']")
+    if cfg.policy == "checkpoint":
+        if not isinstance(cfg.checkpoint, str) or not cfg.checkpoint:
+            raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal)")
+        check_checkpoint(cfg.checkpoint, cfg, "checkpoint")
+    if not isinstance(cfg.episodes, int) or not 1 <= cfg.episodes <= 100_000:
+        raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, 100000]")
+
+
+def main() -> None:
+    """The console entry point (lunar-evaluate, python -m lunar_exp.evaluate)."""
+    from lunar_exp.cli import precheck
+
+    precheck("evaluate", extra=check)
+    _hydra_main()
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
-def main(cfg: DictConfig) -> None:
+def _hydra_main(cfg: DictConfig) -> None:
     try:
         validate(cfg)
-        if cfg.policy not in ("checkpoint", "nominal"):
-            raise ConfigError(f"policy={cfg.policy!r}: allowed ['checkpoint', 'nominal']")
-        if cfg.policy == "checkpoint":
-            if not cfg.checkpoint:
-                raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal)")
-            if not Path(cfg.checkpoint).is_file():
-                raise ConfigError(f"checkpoint={cfg.checkpoint}: no such file")
-            from lunar_exp.rl.checkpoint import CheckpointError, load
-            try:
-                load(cfg.checkpoint, cfg)
-            except CheckpointError as e:
-                raise ConfigError(str(e)) from None
-        if not isinstance(cfg.episodes, int) or cfg.episodes < 1:
-            raise ConfigError(f"episodes={cfg.episodes}: must be a positive integer")
+        check(cfg)
     except ConfigError as e:
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)

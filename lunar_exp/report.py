@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
+from lunar_exp import jsonio
 from lunar_exp.task.metrics import METRICS as EPISODE_METRICS
 
 # The report's columns: the last evaluation's episode metrics (lunar_exp.task.metrics), then
@@ -29,18 +31,67 @@ def find_runs(paths) -> list[Path]:
     return runs
 
 
-def load_run(d: Path) -> dict:
-    info = json.loads((d / "run_info.json").read_text()) if (d / "run_info.json").exists() else {}
-    rows = [json.loads(l) for l in open(d / "metrics.jsonl") if l.strip()]
-    variant = info.get("choices", {}).get("reward", "unknown")
-    return {"dir": d, "variant": variant, "seed": info.get("seed"), "rows": rows,
+# Overrides that do not make a run a different condition.
+_NOT_A_CONDITION = ("seed=", "hydra.", "hydra/", "resume=", "wandb.", "threads=", "device=")
+
+
+def _label(info: dict) -> str:
+    """What a run is a run of: every override but the seed (and bookkeeping), or for runs
+    without recorded overrides the reward choice."""
+    if "overrides" in info:
+        kept = sorted(o for o in info["overrides"] if not o.lstrip("+~").startswith(_NOT_A_CONDITION))
+        return " ".join(kept) or "default"
+    return info.get("choices", {}).get("reward", "unknown")
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a metrics.jsonl up to its last whole line; a corrupt or truncated line ends
+    the read with one warning naming the file and the line."""
+    rows = []
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                print(f"report: warning: {path}:{n}: unreadable line; the run is read up to "
+                      f"line {n - 1}", file=sys.stderr)
+                break
+    return rows
+
+
+def load_run(d: Path) -> dict | None:
+    try:
+        info = json.loads((d / "run_info.json").read_text()) if (d / "run_info.json").exists() else {}
+    except json.JSONDecodeError:
+        print(f"report: warning: {d / 'run_info.json'}: unreadable; run skipped", file=sys.stderr)
+        return None
+    rows = read_rows(d / "metrics.jsonl")
+    if not rows:
+        print(f"report: warning: {d / 'metrics.jsonl'}: no rows; run skipped", file=sys.stderr)
+        return None
+    # A condition is its overrides and its frame budget: unlike budgets never average.
+    budget = info.get("total_frames", rows[-1].get("frames"))
+    return {"dir": d, "variant": _label(info), "budget": budget, "seed": info.get("seed"),
+            "rows": rows,
             "last_eval": next((r for r in reversed(rows) if r.get("eval/return") is not None), {})}
 
 
-def comparison(runs) -> tuple[str, dict]:
+def _by_condition(runs) -> dict:
     by = defaultdict(list)
     for r in runs:
         by[r["variant"]].append(r)
+    # The same overrides at two frame budgets are two conditions: the budget joins the name.
+    split = {v for v, rs in by.items() if len({r["budget"] for r in rs}) > 1}
+    out = defaultdict(list)
+    for r in runs:
+        out[f"{r['variant']} @ {r['budget']} frames" if r["variant"] in split else r["variant"]].append(r)
+    return out
+
+
+def comparison(runs) -> tuple[str, dict]:
+    by = _by_condition(runs)
     table = ["| variant | seeds | frames | " + " | ".join(m[1] for m in METRICS) + " |",
              "|---|---|---|" + "---|" * len(METRICS)]
     data = {}
@@ -67,9 +118,7 @@ def curves(runs, png: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    by = defaultdict(list)
-    for r in runs:
-        by[r["variant"]].append(r)
+    by = _by_condition(runs)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for ax, (key, label) in zip(axes, [("eval/return", "eval return"),
                                        ("eval/success_rate", "eval success rate"),
@@ -93,17 +142,35 @@ def curves(runs, png: Path):
     plt.close(fig)
 
 
+def _refuse(msg: str):
+    print(f"report: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):          # one line, exit 2, like every other refusal
+        _refuse(message)
+
+
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = _Parser(description=__doc__.splitlines()[0])
     p.add_argument("paths", nargs="+", help="run dirs or sweep dirs (searched recursively)")
     p.add_argument("--out", default="report", help="output directory")
     p.add_argument("--title", default="Reward ablation")
     p.add_argument("--include", nargs="*", default=[], help="Markdown files appended to the report")
     args = p.parse_args(argv)
-    runs = [load_run(d) for d in find_runs(args.paths)]
+    for path in args.paths:
+        if not Path(path).is_dir():
+            _refuse(f"{path}: no such directory")
+    runs = [r for r in map(load_run, find_runs(args.paths)) if r is not None]
     if not runs:
-        raise SystemExit(f"report: no run dirs (with metrics.jsonl) under {args.paths}")
+        _refuse(f"no run dirs (with metrics.jsonl) under {', '.join(args.paths)}")
+    for inc in args.include:
+        if not Path(inc).is_file():
+            _refuse(f"--include {inc}: no such file")
     out = Path(args.out)
+    if (out / "report.md").exists():
+        _refuse(f"--out {out}: already holds a report; choose another directory")
     out.mkdir(parents=True, exist_ok=True)
     table, data = comparison(runs)
     curves(runs, out / "learning_curves.png")
@@ -113,7 +180,7 @@ def main(argv=None):
     for inc in args.include:
         md.append(Path(inc).read_text())
     (out / "report.md").write_text("\n".join(md))
-    (out / "report.json").write_text(json.dumps(data, indent=2))
+    (out / "report.json").write_text(jsonio.dumps(data, indent=2))
     print("\n".join(md[:3]))
     return out
 

@@ -11,7 +11,7 @@ import numpy as np
 
 # What a stream is for: training envs, and the fixed evaluation episodes.
 PURPOSES = {"train": 0, "eval": 1}
-MAX_SEED = 2**63 - 1
+MAX_SEED = 2**32 - 1        # seeds in [0, 2^32), as numpy and torch take them everywhere
 
 
 def stream(seed: int, index: int, purpose: str = "train") -> np.random.RandomState:
@@ -20,7 +20,7 @@ def stream(seed: int, index: int, purpose: str = "train") -> np.random.RandomSta
     if purpose not in PURPOSES:
         raise ValueError(f"stream purpose {purpose!r}: allowed {sorted(PURPOSES)}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
-        raise ValueError(f"seed={seed!r}: must be an integer in [0, 2**63 - 1]")
+        raise ValueError(f"seed={seed!r}: must be an integer in [0, 2**32)")
     seq = np.random.SeedSequence(int(seed), spawn_key=(PURPOSES[purpose], int(index)))
     return np.random.RandomState(np.random.MT19937(seq))
 

@@ -4,7 +4,6 @@ Trains PPO on the landing task; writes metrics.jsonl, the resolved config, check
 (offline by default) wandb run into the Hydra run dir."""
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -12,33 +11,50 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from lunar_exp import jsonio
 from lunar_exp.config import CONF_DIR
 from lunar_exp.validate import ConfigError, validate
 
 
 def run(cfg: DictConfig, run_dir: Path, choices: dict | None = None, group: str | None = None,
-        progress: bool = True) -> dict:
+        progress: bool = True, overrides: list[str] | None = None) -> dict:
+    """One training run into run_dir, which it holds alone (lunar_exp.rundir) and never
+    overwrites: a dir that already holds a run is refused."""
+    from lunar_exp.rundir import RunDirBusy, RunDirLock
+
+    run_dir = Path(run_dir)
+    try:
+        with RunDirLock(run_dir):
+            summary = _run_locked(cfg, run_dir, choices, group, progress, overrides)
+    except RunDirBusy as e:
+        raise ConfigError(f"hydra.run.dir={e}") from None
+    print(format_summary(summary, run_dir))
+    return summary
+
+
+def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict:
     from lunar_exp.rl.logger import RunLogger
     from lunar_exp.rl.runner import train
 
-    run_dir = Path(run_dir)
     for old in ("metrics.jsonl", "checkpoints"):
         if (run_dir / old).exists():
-            raise ConfigError(f"hydra.run.dir={run_dir}: already holds a run ({old}); choose a "
-                              "new run dir (resume=PATH continues a run into a new one)")
-    run_dir.mkdir(parents=True, exist_ok=True)
+            raise ConfigError(f"hydra.run.dir={run_dir}: already holds a run ({old}); choose "
+                              "a new run dir (resume=PATH continues a run into a new one)")
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    # What the report groups runs by: the Hydra choices (reward variant, ...) and the sweep.
-    (run_dir / "run_info.json").write_text(json.dumps({"choices": choices or {}, "group": group,
-                                                       "seed": cfg.seed}, indent=2))
+    # What the report groups runs by: every override but the seed, the Hydra choices
+    # (reward variant, ...) and the sweep.
+    info = {"choices": choices or {}, "group": group, "seed": cfg.seed,
+            "total_frames": int(cfg.algo.total_frames)}
+    if overrides is not None:              # the command line's (programmatic runs have none)
+        info["overrides"] = list(overrides)
+    (run_dir / "run_info.json").write_text(jsonio.dumps(info, indent=2))
     logger = RunLogger(cfg, run_dir, choices=choices, group=group)
     try:
         summary = train(cfg, run_dir, logger, progress=progress)
         logger.summary(summary)
     finally:
         logger.close()
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    print(format_summary(summary, run_dir))
+    (run_dir / "summary.json").write_text(jsonio.dumps(summary, indent=2))
     return summary
 
 
@@ -62,26 +78,51 @@ def format_summary(s: dict, run_dir: Path) -> str:
     return "\n".join(lines)
 
 
-def _sweep_group() -> tuple[dict, str | None]:
+def _sweep_group() -> tuple[dict, str | None, list[str]]:
     hc = HydraConfig.get()
     choices = {k: v for k, v in hc.runtime.choices.items() if v is not None}
     group = Path(hc.sweep.dir).name if hc.mode.name == "MULTIRUN" else None
-    return choices, group
+    return choices, group, list(hc.overrides.task)
+
+
+def main() -> None:
+    """The console entry point (lunar-train, python -m lunar_exp.train)."""
+    from lunar_exp.cli import precheck
+
+    precheck("config")
+    _hydra_main()
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> None:
+def _hydra_main(cfg: DictConfig) -> None:
+    from lunar_exp.rl.algorithms import TrainingDiverged
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         validate(cfg)
+        choices, group, overrides = _sweep_group()
+        run(cfg, run_dir, choices=choices, group=group, overrides=overrides)
     except ConfigError as e:
+        _forget_empty_run_dir(run_dir)
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)
-    choices, group = _sweep_group()
-    try:
-        run(cfg, Path(HydraConfig.get().runtime.output_dir), choices=choices, group=group)
-    except ConfigError as e:
-        print(f"config error: {e}", file=sys.stderr)
-        sys.exit(2)
+    except TrainingDiverged as e:
+        print(f"training stopped: {e}; the checkpoints hold the last finite networks",
+              file=sys.stderr)
+        sys.exit(3)
+
+
+def _forget_empty_run_dir(run_dir: Path) -> None:
+    """A refused config leaves no run dir behind: only Hydra's own .hydra/ notes (written
+    before the config is checked) are removed, and only if nothing else is there."""
+    import shutil
+
+    if run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra"}:
+        shutil.rmtree(run_dir / ".hydra", ignore_errors=True)
+        try:
+            run_dir.rmdir()
+        except OSError:
+            pass
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """Config validation before any simulation: each problem is one line naming the key."""
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
-from omegaconf import DictConfig, ListConfig
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from lunar_exp.seeding import MAX_SEED
 from lunar_exp.sim import episode as E
@@ -33,13 +34,83 @@ def _num(cfg, key: str, *, lo=None, hi=None, lo_open=False, hi_open=False, integ
     return node
 
 
+# Subtrees whose keys vary by design; each is checked by its own rules (the reward registry,
+# validate_randomization).
+_OPEN = ("reward.terms", "randomization", "scenario.randomization")
+
+
+@functools.lru_cache(maxsize=2)
+def _reference(config_name: str) -> dict:
+    """The default composed config: the schema every key and type is checked against."""
+    from lunar_exp.config import compose
+
+    return OmegaConf.to_container(compose([], config_name=config_name), resolve=True)
+
+
+def _type_name(ref) -> str:
+    if isinstance(ref, bool):
+        return "true or false"
+    if isinstance(ref, int):
+        return "an integer"
+    if isinstance(ref, float):
+        return "a finite number"
+    return {str: "a string", list: "a list", dict: "a mapping"}.get(type(ref), type(ref).__name__)
+
+
+def _matches(value, ref) -> bool:
+    if ref is None:          # optional: resume, wandb.entity, evaluate's checkpoint path (which
+        # an experiment preset's checkpoint.every turns into a mapping; evaluate ignores it)
+        return value is None or isinstance(value, (str, dict))
+    if isinstance(ref, bool):
+        return isinstance(value, bool)
+    if isinstance(ref, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(ref, float):
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return isinstance(value, type(ref))
+
+
+def check_schema(cfg, config_name: str = "config") -> None:
+    """Every key of cfg exists in the default config (no typo, no `+key=` addition), every
+    default key is present (no group removed with `~group`), and every value has its
+    default's type; all numbers finite."""
+    try:
+        data = OmegaConf.to_container(cfg, resolve=True)
+    except Exception as e:  # noqa: BLE001 - an interpolation that does not resolve
+        raise ConfigError(f"config does not resolve: {str(e).splitlines()[0]}") from None
+
+    def walk(node, ref, path):
+        for k in ref:
+            if k not in node and k != "hydra":
+                raise ConfigError(f"{path}{k}: missing (a required key or config group was removed)")
+        for k, v in node.items():
+            key = f"{path}{k}"
+            if k == "hydra" and not path:
+                continue
+            if k not in ref:
+                raise ConfigError(f"{key}: unknown key; known under {path[:-1] or 'the root'}: "
+                                  f"{sorted(ref)}")
+            r = ref[k]
+            if key in _OPEN:
+                if not isinstance(v, dict):
+                    raise ConfigError(f"{key}={v!r}: must be a mapping")
+            elif isinstance(r, dict):
+                if not isinstance(v, dict):
+                    raise ConfigError(f"{key}={v!r}: must be a mapping of {sorted(r)}")
+                walk(v, r, key + ".")
+            elif not _matches(v, r):
+                raise ConfigError(f"{key}={v!r}: must be {_type_name(r)}")
+
+    walk(data, _reference(config_name), "")
+
+
 def _pair(cfg_node, key: str):
     if not isinstance(cfg_node, (ListConfig, list, tuple)) or len(cfg_node) != 2:
         raise ConfigError(f"{key}={cfg_node}: must be a [low, high] pair")
     lo, hi = cfg_node
     for v in (lo, hi):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ConfigError(f"{key}={list(cfg_node)}: both ends must be numbers")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"{key}={list(cfg_node)}: both ends must be finite numbers")
     if lo > hi:
         raise ConfigError(f"{key}={list(cfg_node)}: inverted range (low > high)")
     return lo, hi
@@ -80,12 +151,41 @@ def validate_randomization(rand, where: str = "randomization"):
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
 
 
+def _check_protrusion_draws(rand, max_rocks: int, where: str):
+    spec = rand["protrusion_count"]
+    hi = spec.value if spec.distribution == "fixed" else spec.range[1]
+    if hi > max_rocks:
+        raise ConfigError(f"{where}.protrusion_count: draws up to {hi}, above "
+                          f"env.protrusions.max_count={max_rocks} (the arena's rock geoms)")
+
+
+def check_checkpoint(path, cfg, key: str) -> None:
+    """A checkpoint file that loads and fits cfg, or a ConfigError naming `key`."""
+    from lunar_exp.rl.checkpoint import CheckpointError, load
+
+    p = Path(str(path))
+    if not p.is_file():
+        raise ConfigError(f"{key}={path}: no such checkpoint file")
+    try:
+        load(p, cfg)
+    except CheckpointError as e:
+        raise ConfigError(f"{key}: {e}") from None
+
+
 COLLECTORS = ("auto", "batched", "torchrl")
 MATMUL_DTYPES = ("auto", "bfloat16", "float32")
 
 
+# Upper bounds where a value would exhaust memory or time before anything useful happens.
+MAX_PROTRUSIONS = 400          # arena geoms (stack-facts measured 40-400)
+MAX_ENVS = 4096                # parallel envs / evaluation episodes in one batch
+MAX_HIDDEN = 8192              # units per hidden layer
+DEVICES = ("auto", "cpu", "cuda")
+
+
 def validate(cfg) -> None:
     """Raise ConfigError on the first problem found."""
+    check_schema(cfg, "evaluate" if "policy" in cfg else "config")
     env, rob, task = cfg.env, cfg.robot, cfg.task
     _num(cfg, "env.slope", lo=-90, hi=90, lo_open=True, hi_open=True)
     _num(cfg, "env.slope_azimuth", lo=-360, hi=360)
@@ -97,7 +197,15 @@ def validate(cfg) -> None:
                           f"env.physics_timestep={dt}")
     _num(cfg, "env.episode_steps", lo=1, integer=True)
     _num(cfg, "env.gravity", lo=0, lo_open=True)
-    _num(cfg, "env.protrusions.max_count", lo=0, integer=True)
+    max_rocks = _num(cfg, "env.protrusions.max_count", lo=0, hi=MAX_PROTRUSIONS, integer=True)
+    _num(cfg, "env.protrusions.count", lo=0, hi=max_rocks, integer=True)
+    _num(cfg, "env.protrusions.placement_radius", lo=0)
+    _num(cfg, "env.divergence_velocity", lo=0, lo_open=True)
+    _num(cfg, "env.solver.iterations", lo=1, integer=True)
+    _num(cfg, "env.solver.ls_iterations", lo=1, integer=True)
+    _num(cfg, "env.solver.noslip_iterations", lo=0, integer=True)
+    if env.solver.cone not in ("pyramidal", "elliptic"):
+        raise ConfigError(f"env.solver.cone={env.solver.cone!r}: allowed ['pyramidal', 'elliptic']")
     _pair(env.protrusions.radius, "env.protrusions.radius")
     _pair(env.protrusions.height_fraction, "env.protrusions.height_fraction")
     _num(cfg, "env.soil.internal_friction_angle", lo=0, hi=90, lo_open=True, hi_open=True)
@@ -114,6 +222,8 @@ def validate(cfg) -> None:
     for k in ("thigh_length", "shank_length", "link_radius", "joint_mass", "thigh_mass",
               "shank_mass", "foot_mass", "foot_radius"):
         _num(cfg, f"robot.leg.{k}", lo=0, lo_open=True)
+    if len(rob.body.size) != 3:
+        raise ConfigError(f"robot.body.size={list(rob.body.size)}: must be [length, width, height]")
     for i, s in enumerate(rob.body.size):
         if isinstance(s, bool) or not isinstance(s, (int, float)) or s <= 0:
             raise ConfigError(f"robot.body.size[{i}]={s}: must be a positive number")
@@ -156,6 +266,16 @@ def validate(cfg) -> None:
     except ValueError as e:
         raise ConfigError(str(e)) from None
     validate_randomization(cfg.randomization)
+    _check_protrusion_draws(cfg.randomization, max_rocks, "randomization")
+    _num(cfg, "threads", lo=1, hi=256, integer=True)
+    dev = str(cfg.get("device"))
+    if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):
+        raise ConfigError(f"device={dev!r}: allowed {list(DEVICES)} or cuda:N")
+    if "eval" in cfg:
+        _num(cfg, "eval.every", lo=0, integer=True)
+        _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)
+    if "checkpoint" in cfg and isinstance(cfg.checkpoint, DictConfig):
+        _num(cfg, "checkpoint.every", lo=0, integer=True)
 
     if "seed" in cfg:
         _num(cfg, "seed", lo=0, hi=MAX_SEED, integer=True)
@@ -166,9 +286,21 @@ def validate(cfg) -> None:
         from lunar_exp.rl.algorithms import ALGORITHMS
         if a.get("name") not in ALGORITHMS:
             raise ConfigError(f"algo.name={a.get('name')!r}: allowed {sorted(ALGORITHMS)}")
-        for k in ("frames_per_batch", "minibatch_size", "epochs", "num_envs", "total_frames",
+        for k in ("frames_per_batch", "minibatch_size", "epochs", "total_frames",
                   "collect_threads"):
             _num(cfg, f"algo.{k}", lo=1, integer=True)
+        _num(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
+        if not a.hidden or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= MAX_HIDDEN
+                               for h in a.hidden):
+            raise ConfigError(f"algo.hidden={list(a.hidden)}: must be a non-empty list of layer "
+                              f"sizes in [1, {MAX_HIDDEN}]")
+        from lunar_exp.rl.models import ACTIVATIONS
+        if a.activation not in ACTIVATIONS:
+            raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
+        if not cfg.get("resume") and a.total_frames < 2 * a.frames_per_batch:
+            raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
+                              f"(2 x algo.frames_per_batch={a.frames_per_batch}); the first batch "
+                              "only seeds the observation normalizer, so nothing would be trained")
         if a.minibatch_size > a.frames_per_batch:
             raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than "
                               f"algo.frames_per_batch={a.frames_per_batch}")
@@ -191,11 +323,12 @@ def validate(cfg) -> None:
     if "scenario" in cfg:
         from lunar_exp.envs.factory import scenario_randomization
         try:
-            validate_randomization(scenario_randomization(cfg), "scenario.randomization")
+            merged = scenario_randomization(cfg)
         except ValueError as e:
             raise ConfigError(str(e)) from None
+        validate_randomization(merged, "scenario.randomization")
+        _check_protrusion_draws(merged, max_rocks, "scenario.randomization")
     if cfg.get("resume"):
-        if not Path(cfg.resume).is_file():
-            raise ConfigError(f"resume={cfg.resume}: no such checkpoint file")
+        check_checkpoint(cfg.resume, cfg, "resume")
     if "wandb" in cfg and cfg.wandb.mode not in ("offline", "online", "disabled"):
         raise ConfigError(f"wandb.mode={cfg.wandb.mode!r}: allowed ['offline', 'online', 'disabled']")

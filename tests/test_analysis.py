@@ -118,7 +118,7 @@ def test_report_on_two_tiny_runs(tmp_path):
 def test_submitit_local_sweep_runs_jobs_as_subprocesses(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "lunar_exp.train", "-m", "seed=0,1", "+experiment=smoke",
-         "algo.total_frames=512", "wandb.mode=disabled", "hydra/launcher=submitit_local",
+         "algo.total_frames=1024", "wandb.mode=disabled", "hydra/launcher=submitit_local",
          f"hydra.sweep.dir={tmp_path}"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     runs = sorted(p.parent for p in tmp_path.rglob("metrics.jsonl"))

@@ -134,7 +134,7 @@ def test_load_policy_maps_observations_to_actions(tmp_path):
     from lunar_exp.config import compose
     from lunar_exp.train import run
 
-    cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "algo.total_frames=512",
+    cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "algo.total_frames=1024",
                    "eval.every=0", "eval.episodes=2"])
     run(cfg, tmp_path, progress=False)
     policy = lunar_exp.load_policy(tmp_path / "checkpoints" / "final.pt")

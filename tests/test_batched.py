@@ -57,7 +57,7 @@ def test_divergence_ends_episode_as_physics_failure(cfg):
     td = env.reset()
     env.state[0, 1 + 7:] = 1e12          # absurd qvel of env 0 in the carried MuJoCo state
     out = env.step(td.set("action", torch.zeros(2, 12)))["next"]
-    from lunar_exp.task.landing import CAUSE
+    from lunar_exp.task.terminations import CAUSE
     assert env.diagnostic(out["diagnostics"], "cause")[0] == CAUSE["physics"]
     assert out["terminated"][0].item() and not out["terminated"][1].item()
     assert torch.isfinite(out["clearance"]).all()

@@ -114,7 +114,11 @@ def test_update_recomputes_the_log_probs_the_batch_was_collected_with(make_cfg, 
     # which loses digits within ~1e-4 of the bounds (in float32 as well): compare the rest.
     inner = batch["action"].abs().amax(-1) < 0.999
     assert inner.sum() > 10
-    # float32: loc to rounding, ratios within 1e-3; bfloat16: loc within 2e-3, ratios 1 %.
+    # Tolerances from the precision, not from one CPU. float32: a different summation order
+    # over 512 products of order 1 moves a sum by up to ~512 x 6e-8 = 3e-5 worst case (2e-6
+    # seen); the log-prob sums 12 such errors scaled by z / scale (~10): ratios within 1e-3.
+    # bfloat16: hidden activations rounded to 8 bits (relative 2^-9 = 2e-3) when the kernels
+    # block differently; loc within 2e-3, and PPO needs ratios far inside its 0.2 clip: 1 %.
     loc_tol, ratio_tol = (2e-5, 1e-3) if matmul_dtype == "float32" else (2e-3, 1e-2)
     assert (params["loc"] - batch["loc"]).abs().max() < loc_tol
     ratio = (again - batch[key])[inner].exp()

@@ -7,7 +7,8 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 from lunar_exp.envs.composer_env import make_composer_env
 from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 from lunar_exp.sim import names as N
-from lunar_exp.task.landing import CAUSE, LandingLogic
+from lunar_exp.task.landing import LandingLogic
+from lunar_exp.task.terminations import CAUSE
 
 TC1 = ["scenario=tc1", "randomization=none", "randomization.total_mass.value=200",
        "randomization.vertical_velocity.value=0.3", "env.slope=0", "env.protrusions.count=0"]
@@ -131,7 +132,7 @@ def test_slope_override_tilts_the_terrain(make_cfg):
 
 
 def test_physics_error_before_first_substep_is_a_physics_failure(make_cfg):
-    from lunar_exp.task.landing import CAUSE as C
+    from lunar_exp.task.terminations import CAUSE as C
 
     env = make_composer_env(make_cfg(*TC1), seed=0)
     env.reset()

@@ -93,9 +93,7 @@ class BatchedLandingEnv(LandingEnvBase):
         if self._runner is None:
             raise RuntimeError("BatchedLandingEnv: closed; call reset() to reopen it")
         action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.N, self.ctrl.shape[-1]):
-            raise ValueError(f"action of shape {action.shape}: expected ({self.N}, {self.ctrl.shape[-1]})")
-        targets = self.logic.joint_targets(action)
+        targets = self.logic.joint_targets(action)      # refuses a bad shape or a NaN
         self.ctrl[:, 0, self.index.actuators] = E.motor_targets(targets, self.index)
         control = np.repeat(self.ctrl, self.substeps, axis=1)   # targets held for the step
         state, sens = self._out_state, self._out_sens

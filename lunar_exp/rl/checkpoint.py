@@ -19,6 +19,11 @@ from lunar_exp.task.observations import OBSERVATIONS
 # 2: {"algorithm", "state"}; 1 (read as PPO): "actor", "critic", "optimizer" at the top.
 FORMAT = 2
 READABLE = (1, 2)
+# What gives a policy's numbers their meaning besides the robot: a checkpoint is refused under
+# other values of these (observation frame and contact threshold, action mapping, timing).
+MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
+           "task.action.residual", "task.action.scale_deg", "env.control_timestep",
+           "env.physics_timestep")
 
 
 def git_revision() -> str:
@@ -52,14 +57,39 @@ def atomic_save(obj, path: Path) -> None:
             os.unlink(tmp)
 
 
+class CheckpointError(ValueError):
+    pass
+
+
+def _non_finite(tree, path="") -> str | None:
+    """The first floating tensor (by key path) with a NaN or inf, else None."""
+    if isinstance(tree, torch.Tensor):
+        return path if tree.is_floating_point() and not torch.isfinite(tree).all() else None
+    if isinstance(tree, dict):
+        items = tree.items()
+    elif isinstance(tree, (list, tuple)):
+        items = enumerate(tree)
+    else:
+        return None
+    for k, v in items:
+        bad = _non_finite(v, f"{path}.{k}" if path else str(k))
+        if bad:
+            return bad
+    return None
+
+
 def save(path, *, cfg, algorithm, frames: int, iteration: int, extra=None,
          revision: str | None = None):
     """revision: the git revision of the code that trained (read when the run started; the
-    tree may have moved on since)."""
+    tree may have moved on since). A state with a non-finite tensor is never written."""
+    state = algorithm.state_dict()
+    bad = _non_finite(state)
+    if bad:
+        raise CheckpointError(f"checkpoint {path}: not written, {bad} is not finite")
     atomic_save({
         "format": FORMAT,
         "algorithm": algorithm.name,
-        "state": algorithm.state_dict(),
+        "state": state,
         "frames": int(frames),
         "iteration": int(iteration),
         "config": OmegaConf.to_container(cfg, resolve=True),
@@ -68,10 +98,6 @@ def save(path, *, cfg, algorithm, frames: int, iteration: int, extra=None,
         "robot_signature": robot_signature(cfg),
         "extra": extra or {},
     }, path)
-
-
-class CheckpointError(ValueError):
-    pass
 
 
 def load(path, cfg=None) -> dict:
@@ -100,4 +126,17 @@ def load(path, cfg=None) -> dict:
     if cfg is not None and ckpt["robot_signature"] != robot_signature(cfg):
         raise CheckpointError(f"checkpoint {path}: trained on another robot config "
                               "(robot.* differs); use the checkpoint's own config")
+    if cfg is not None:
+        for key in MEANING:
+            mine, theirs = OmegaConf.select(cfg, key), _select(ckpt["config"], key)
+            mine = OmegaConf.to_container(mine, resolve=True) if OmegaConf.is_config(mine) else mine
+            if mine != theirs:
+                raise CheckpointError(f"checkpoint {path}: trained with {key}={theirs}, this "
+                                      f"config has {mine}; pass {key}={theirs} to use it")
     return ckpt
+
+
+def _select(tree: dict, key: str):
+    for part in key.split("."):
+        tree = tree.get(part) if isinstance(tree, dict) else None
+    return tree

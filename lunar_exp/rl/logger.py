@@ -1,15 +1,12 @@
 """Run logging: local JSONL always (reports and tests read it), wandb when enabled."""
 from __future__ import annotations
 
-import json
-import math
+import os
 from pathlib import Path
 
 from omegaconf import OmegaConf
 
-
-def _clean(d: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+from lunar_exp import jsonio
 
 
 class RunLogger:
@@ -21,6 +18,9 @@ class RunLogger:
         self._wandb = None
         w = cfg.wandb
         if w.mode != "disabled":
+            # Through the environment, before wandb starts: wandb.init(mode="offline") alone
+            # still opens a connection at exit (telemetry); WANDB_MODE=offline makes none.
+            os.environ["WANDB_MODE"] = w.mode
             import wandb
 
             choices = choices or {}
@@ -33,8 +33,8 @@ class RunLogger:
                 config=OmegaConf.to_container(cfg, resolve=True), reinit="finish_previous")
 
     def log(self, row: dict, step: int):
-        row = _clean({"frames": step, **row})
-        self._file.write(json.dumps(row) + "\n")
+        row = jsonio.finite_or_none({"frames": step, **row})
+        self._file.write(jsonio.dumps(row) + "\n")
         self._file.flush()
         if self._wandb is not None:
             self._wandb.log(row, step=step)

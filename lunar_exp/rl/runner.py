@@ -20,6 +20,7 @@ from lunar_exp.rl.collect import BatchedCollector
 from lunar_exp.rl.episodes import EpisodeTracker, summarize
 from lunar_exp.rl.models import obs_size
 from lunar_exp.rl.policies import evaluate_policy
+from lunar_exp.rundir import clean_partial
 
 
 def resolve_device(name: str) -> torch.device:
@@ -38,6 +39,7 @@ class _checkpoint_on_crash:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        # The networks are finite even after a TrainingDiverged (its update was not applied).
         if exc_type is not None and issubclass(exc_type, Exception):
             self.save("last.pt")
         return False
@@ -91,7 +93,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     ckpt_dir = Path(run_dir) / "checkpoints"
 
     revision = ckpt_io.git_revision()          # the code this process runs
-    start = ckpt_io.load(cfg.resume, cfg) if cfg.resume else None
+    start = None
+    if cfg.resume:
+        start = ckpt_io.load(cfg.resume, cfg)
+        clean_partial(Path(cfg.resume).parent)      # writes a killed run left unfinished
     eval_rand = scenario_randomization(cfg)
     env = make_env(cfg, algo_cfg.num_envs, seed=cfg.seed,
                    randomization=eval_rand if cfg.train_on_scenario else None)
@@ -127,7 +132,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                      revision=revision)
 
     stop_reason = "total_frames"
-    with _Stop() as stop, _checkpoint_on_crash(save):
+    with _Stop() as stop, _checkpoint_on_crash(save), bar:      # the bar closes on any exit
         for data in collector:
             finished = tracker.update(data)        # episode metrics in the reward's own units
             recent = (recent + finished)[-100:]
@@ -163,7 +168,6 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             if stop.requested is not None:
                 stop_reason = stop.requested
                 break
-    bar.close()
     save("last.pt")
     if stop_reason == "total_frames":
         save("final.pt")

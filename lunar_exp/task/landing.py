@@ -19,11 +19,9 @@ from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
 from lunar_exp.task.rewards import RewardFunction, StepContext
 from lunar_exp.task.signals import SensorLayout, Signals, extract
-from lunar_exp.task.terminations import (CAUSE, CAUSES, Limits, TerminationContext,  # noqa: F401
-                                         failure_cause)
+from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failure_cause
 
 PHASES = ("contact_preparation", "energy_dissipation", "stabilization")
-OBSERVATIONS = O.OBSERVATIONS
 
 # Per-step diagnostics every stepper reports beside the observations (name -> dtype kind).
 DIAGNOSTICS = {
@@ -103,7 +101,16 @@ class LandingLogic:
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
 
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
-        """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges."""
+        """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
+        stepper's actions pass here: a wrong shape or a non-finite value is refused (a NaN
+        would reach the PD and make the reward NaN)."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.B, N.N_JOINTS):
+            raise ValueError(f"action of shape {action.shape}: expected ({self.B}, {N.N_JOINTS})")
+        if not np.isfinite(action).all():
+            rows = np.flatnonzero(~np.isfinite(action).all(-1)).tolist()
+            raise ValueError(f"action: non-finite values in env rows {rows}; actions must be "
+                             "finite numbers in [-1, 1]")
         a = np.clip(action, -1.0, 1.0)
         act = self.task_cfg.action
         if act.residual:
@@ -212,6 +219,10 @@ class LandingLogic:
             prev_action=self.prev_action, contact=contact, foot_force=self.step_force,
             done=terminated | truncated, failed=failed, succeeded=succeeded)
         reward, terms = self.reward_fn(ctx)
+        if not np.isfinite(reward).all():
+            bad = next(k for k, v in terms.items() if not np.isfinite(v).all())
+            raise FloatingPointError(f"non-finite reward term {bad!r}: its inputs should be finite "
+                                     "(the physics guard ends diverged episodes)")
         obs = self._observe(sig, geo, rows)
         self.prev_action = a
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,14 +171,22 @@ SPARSE = frozenset({"terminal_peak_lin", "terminal_peak_ang", "failure", "succes
 BONUSES = frozenset({"contact_ratio", "success"})
 
 
+def _finite_number(x) -> bool:
+    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+
 class RewardFunction:
     """Weighted sum of the configured terms; validated against TERMS at construction."""
 
     def __init__(self, reward_cfg, control_timestep: float):
         self.terms = {}
+        if not isinstance(reward_cfg.get("dt_scaled"), bool):
+            raise ValueError(f"reward.dt_scaled={reward_cfg.get('dt_scaled')!r}: must be true or false")
         for name, entry in reward_cfg.terms.items():
             if entry is None:   # an ablation removes a term by setting it to null
                 continue
+            if not hasattr(entry, "get"):
+                raise ValueError(f"reward.terms.{name}={entry!r}: must be {{weight, params}} or null")
             if name not in TERMS:
                 raise ValueError(f"reward.terms.{name}: unknown reward term; known: {sorted(TERMS)}")
             params = dict(entry.get("params") or {})
@@ -189,7 +198,24 @@ class RewardFunction:
             if params.get("shape", "log") not in BARRIER_SHAPES:
                 raise ValueError(f"reward.terms.{name}.params.shape={params['shape']!r}: "
                                  f"allowed {list(BARRIER_SHAPES)}")
-            weight = float(entry["weight"])
+            weight = entry.get("weight")
+            if not _finite_number(weight):
+                raise ValueError(f"reward.terms.{name}.weight={weight!r}: must be a finite number")
+            for p, v in params.items():
+                # A parameter takes the type of its default (bool flags, float bounds).
+                default = inspect.signature(TERMS[name]).parameters[p].default
+                if isinstance(default, bool) and not isinstance(v, bool) or \
+                        isinstance(default, float) and not _finite_number(v):
+                    kind = "true or false" if isinstance(default, bool) else "a finite number"
+                    raise ValueError(f"reward.terms.{name}.params.{p}={v!r}: must be {kind}")
+            weight = float(weight)
+            for p, v in params.items():
+                default = inspect.signature(TERMS[name]).parameters[p].default
+                if isinstance(default, bool) and not isinstance(v, bool) or \
+                        isinstance(default, float) and (isinstance(v, bool) or not isinstance(v, (int, float))
+                                                        or not math.isfinite(v)):
+                    raise ValueError(f"reward.terms.{name}.params.{p}={v!r}: must be a "
+                                     f"{'bool' if isinstance(default, bool) else 'finite number'}")
             if name in BONUSES and weight < 0 or name not in BONUSES and weight > 0:
                 kind = "a bonus (>= 0)" if name in BONUSES else "a penalty (<= 0)"
                 raise ValueError(f"reward.terms.{name}.weight={weight}: must be {kind}")

@@ -10,6 +10,11 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 
+class TrainingDiverged(FloatingPointError):
+    """A non-finite loss or gradient: the update was not applied, the networks are as they were
+    before this batch. str() is one line naming the quantity and the iteration."""
+
+
 class Algorithm(Protocol):
     name: str
 

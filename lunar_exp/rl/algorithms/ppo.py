@@ -10,6 +10,7 @@ from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from lunar_exp.rl.algorithms import TrainingDiverged
 from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
 
 
@@ -81,6 +82,11 @@ class PPO:
                 optim.zero_grad()
                 loss.backward()
                 gn = max(float(torch.nn.utils.clip_grad_norm_(g, algo.max_grad_norm)) for g in groups)
+                # Never step on a non-finite loss or gradient: the networks stay as they were.
+                for what, value in (("loss", float(loss)), ("gradient norm", gn)):
+                    if not math.isfinite(value):
+                        raise TrainingDiverged(f"PPO update: non-finite {what} ({value}) in "
+                                               f"epoch {epoch + 1}; the update was not applied")
                 optim.step()
                 kl = out.get("kl_approx", torch.tensor(float("nan"))).item()
                 kls.append(kl)

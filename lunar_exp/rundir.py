@@ -1,0 +1,91 @@
+"""One writer per run dir, no partial file left behind, no result overwritten.
+
+`RunDirLock` holds an exclusive flock on RUN_DIR/.lock for the life of a run: a second
+process refuses the dir in one line. The kernel releases the lock when its process dies, so a
+crashed run never leaves a stale lock. Writes go to a temp file renamed into place; a killed
+write leaves `*.tmp`, which `clean_partial` removes once no process holds the dir. `new_path` / `write_new` pick
+name.1.ext, name.2.ext, ... rather than overwrite an earlier result."""
+from __future__ import annotations
+
+import fcntl
+import os
+from pathlib import Path
+
+LOCK = ".lock"
+
+
+class RunDirBusy(RuntimeError):
+    pass
+
+
+class RunDirLock:
+    def __init__(self, run_dir):
+        self.path = Path(run_dir) / LOCK
+        self._fd = None
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 32).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise RunDirBusy(f"{self.path.parent}: another process (pid {holder}) is writing "
+                             "this run dir") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc):
+        if self._fd is not None:
+            self.path.unlink(missing_ok=True)
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+
+def is_busy(run_dir) -> bool:
+    """Some live process holds run_dir's lock."""
+    try:
+        with RunDirLock(run_dir):
+            return False
+    except RunDirBusy:
+        return True
+
+
+def clean_partial(directory) -> list[Path]:
+    """Remove the temp files of writes that were killed (`*.tmp`), unless the run that owns
+    the directory is still alive. Returns what was removed."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    run_dir = directory.parent if directory.name == "checkpoints" else directory
+    if (run_dir / LOCK).exists() and is_busy(run_dir):
+        return []
+    removed = []
+    for p in directory.glob("*.tmp"):
+        p.unlink(missing_ok=True)
+        removed.append(p)
+    return removed
+
+
+def new_path(path) -> Path:
+    """path, or name.1.ext, name.2.ext, ... : the first that does not exist (an earlier result
+    is never overwritten)."""
+    path = Path(path)
+    p, i = path, 0
+    while p.exists():
+        i += 1
+        p = path.with_name(f"{path.stem}.{i}{path.suffix}")
+    return p
+
+
+def write_new(path, text: str) -> Path:
+    """Write text to new_path(path) through a temp file renamed into place."""
+    p = new_path(path)
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(p)
+    return p

@@ -1,0 +1,377 @@
+"""No bad input, fault or crafted file corrupts a run, a result or the machine.
+
+Each malformed input is given to the entry point as a user would (sys.argv, in process for
+speed): exit 2, one line on stderr naming the key or file, no traceback, no run dir created."""
+import json
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+
+import numpy as np
+import pytest
+import torch
+
+from lunar_exp.config import compose
+from lunar_exp.rl import checkpoint as ckpt_io
+from lunar_exp.train import run
+
+SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total_frames=1024"]
+
+# (overrides, what the one-line message must name)
+BAD_TRAIN = [
+    (["seed=-1"], "seed"), (["seed=4294967296"], "seed"), (["seed=1.5"], "seed"),
+    (["seed=abc"], "seed"), (["threads=0"], "threads"), (["device=banana"], "device"),
+    (["algo.activation=swish"], "algo.activation"), (["algo.hidden=[0]"], "algo.hidden"),
+    (["algo.hidden=[]"], "algo.hidden"), (["algo.lr=-1"], "algo.lr"), (["algo.lr=nan"], "algo.lr"),
+    (["algo.gamma=1.5"], "algo.gamma"), (["algo.epochs=0"], "algo.epochs"),
+    (["algo.num_envs=0"], "algo.num_envs"), (["algo.num_envs=100000"], "algo.num_envs"),
+    (["algo.frames_per_batch=100"], "algo.frames_per_batch"),
+    (["algo.minibatch_size=4096"], "algo.minibatch_size"),
+    (["algo.total_frames=100"], "algo.total_frames"), (["algo.collector=fast"], "algo.collector"),
+    (["algo.matmul_dtype=fp8"], "algo.matmul_dtype"), (["algo.name=sac"], "algo.name"),
+    (["robot.body.size=[1,2]"], "robot.body.size"), (["robot.body.size=[1,2,-3]"], "robot.body.size"),
+    (["robot.total_mass=10"], "robot.total_mass"), (["robot.pd.kp=0"], "robot.pd.kp"),
+    (["robot.nominal_posture_deg.knee_pitch=500"], "robot.nominal_posture_deg.knee_pitch"),
+    (["env.slope=120"], "env.slope"), (["env.physics_timestep=0.003"], "env.control_timestep"),
+    (["env.episode_steps=0"], "env.episode_steps"), (["env.gravity=-1.62"], "env.gravity"),
+    (["env.solver.cone=round"], "env.solver.cone"), (["env.solver.integrator=RK4"], "env.solver.integrator"),
+    (["env.solver.iterations=-1"], "env.solver.iterations"),
+    (["env.divergence_velocity=-1"], "env.divergence_velocity"),
+    (["env.protrusions.max_count=1000000"], "env.protrusions.max_count"),
+    (["env.protrusions.count=20"], "env.protrusions.count"),
+    (["env.protrusions.radius=[0.2,0.1]"], "env.protrusions.radius"),
+    (["env.soil.impedance=1.5"], "env.soil.impedance"), (["env.backend=gpu"], "env.backend"),
+    (["+env.foo=1"], "env.foo"), (["env.nokey=1"], "env.nokey"),
+    (["task.limits.lin_acc.limit=20"], "task.limits.lin_acc.limit"),
+    (["task.success.window=100"], "task.success.window"),
+    (["task.success.contact_ratio=2"], "task.success.contact_ratio"),
+    (["task.observation.frame=body"], "task.observation.frame"),
+    (["reward.terms.alive.weight=nan"], "reward.terms.alive.weight"),
+    (["reward.terms.alive.weight=-inf"], "reward.terms.alive.weight"),
+    (["reward.terms.alive.weight=banana"], "reward.terms.alive.weight"),
+    (["reward.terms.success.weight=-250"], "reward.terms.success.weight"),
+    (["+reward.terms.jump.weight=1"], "reward.terms.jump"),
+    (["reward.terms.height_barrier.params.floor=abc"], "reward.terms.height_barrier.params.floor"),
+    (["reward.terms.attitude.params.gated=3"], "reward.terms.attitude.params.gated"),
+    (["+reward.foo=1"], "reward.foo"), (["reward.dt_scaled=banana"], "reward.dt_scaled"),
+    (["reward=nope"], "reward/nope"), (["~reward"], "reward"),
+    (["randomization.slope.range=[0,nan]"], "randomization.slope.range"),
+    (["randomization.total_mass.range=[400,300]"], "randomization.total_mass.range"),
+    (["randomization.total_mass.distribution=normal"], "randomization.total_mass.distribution"),
+    (["randomization.protrusion_count.range=[0,50]"], "randomization.protrusion_count"),
+    (["+randomization.gravity.distribution=fixed"], "randomization.gravity"),
+    (["scenario=tc9"], "scenario/tc9"), (["eval.episodes=0"], "eval.episodes"),
+    (["eval.every=-1"], "eval.every"), (["checkpoint.every=-1"], "checkpoint.every"),
+    (["wandb.mode=cloud"], "wandb.mode"), (["env.slope=[1"], "[1"),
+    (["resume=/no/such/file.pt"], "resume"),
+]
+
+
+def _cli(monkeypatch, capsys, module, argv, run_dir):
+    monkeypatch.setattr(sys, "argv", [module, *argv, f"hydra.run.dir={run_dir}"])
+    mod = __import__(module, fromlist=["main"])
+    with pytest.raises(SystemExit) as exit_:
+        mod.main()
+    err = capsys.readouterr().err.strip()
+    return exit_.value.code, err
+
+
+def _refused(code, err, needle, run_dir):
+    assert code == 2, err
+    assert len(err.splitlines()) == 1, err
+    assert "Traceback" not in err and needle in err, err
+    assert not run_dir.exists()             # nothing created: the dir can be used as is
+
+
+@pytest.mark.parametrize("argv, needle", BAD_TRAIN, ids=[" ".join(a) for a, _ in BAD_TRAIN])
+def test_train_refuses_in_one_line(monkeypatch, capsys, tmp_path, argv, needle):
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.train", argv, tmp_path / "run")
+    _refused(code, err, needle, tmp_path / "run")
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    d = tmp_path_factory.mktemp("trained")
+    run(compose(SMOKE), d, progress=False)
+    return d / "checkpoints" / "final.pt"
+
+
+def _bad_files(tmp, good):
+    """name -> path of a checkpoint file that must be refused."""
+    files = {"missing": tmp / "missing.pt", "directory": tmp}
+    (tmp / "empty.pt").write_bytes(b"")
+    files["empty"] = tmp / "empty.pt"
+    (tmp / "random.pt").write_bytes(np.random.RandomState(0).bytes(4096))
+    files["random bytes"] = tmp / "random.pt"
+    blob = good.read_bytes()
+    (tmp / "truncated.pt").write_bytes(blob[: len(blob) // 2])
+    files["truncated"] = tmp / "truncated.pt"
+    torch.save({"format": 2, "payload": _Payload(tmp / "pwned")}, tmp / "evil.pt")
+    files["crafted pickle"] = tmp / "evil.pt"
+    torch.save({"format": 99}, tmp / "future.pt")
+    files["other format"] = tmp / "future.pt"
+    return files
+
+
+class _Payload:
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+BAD_FILES = ["missing", "directory", "empty", "random bytes", "truncated", "crafted pickle",
+             "other format"]
+
+
+@pytest.mark.parametrize("kind", BAD_FILES)
+def test_evaluate_and_resume_refuse_a_bad_checkpoint_file(monkeypatch, capsys, tmp_path,
+                                                          checkpoint, kind):
+    files = _bad_files(tmp_path, checkpoint)
+    path = files[kind]
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.evaluate",
+                     ["+experiment=smoke", f"checkpoint={path}"], tmp_path / "ev")
+    _refused(code, err, str(path), tmp_path / "ev")
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.train", [*SMOKE, f"resume={path}"],
+                     tmp_path / "tr")
+    _refused(code, err, "resume", tmp_path / "tr")
+    assert not (tmp_path / "pwned").exists()           # the crafted pickle never ran
+
+
+MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),
+           (["task.observation.frame=world"], "task.observation.frame"),
+           (["task.action.scale_deg=5"], "task.action.scale_deg"),
+           (["task.action.residual=false"], "task.action.residual"),
+           (["env.control_timestep=0.04"], "env.control_timestep")]
+
+
+@pytest.mark.parametrize("argv, needle", MEANING, ids=[a[0] for a, _ in MEANING])
+def test_a_checkpoint_is_refused_under_another_meaning(monkeypatch, capsys, tmp_path,
+                                                      checkpoint, argv, needle):
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.evaluate",
+                     ["+experiment=smoke", f"checkpoint={checkpoint}", *argv], tmp_path / "ev")
+    _refused(code, err, needle, tmp_path / "ev")
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.train",
+                     [*SMOKE, "algo.total_frames=2048", f"resume={checkpoint}", *argv], tmp_path / "tr")
+    _refused(code, err, needle, tmp_path / "tr")
+
+
+BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoint"),
+                (["policy=nominal", "episodes=0"], "episodes"),
+                (["policy=nominal", "episodes=1.5"], "episodes"),
+                (["policy=nominal", "scenario=tc9"], "scenario/tc9"),
+                (["policy=nominal", "+foo=1"], "foo")]
+
+
+@pytest.mark.parametrize("argv, needle", BAD_EVALUATE, ids=[" ".join(a) for a, _ in BAD_EVALUATE])
+def test_evaluate_refuses_in_one_line(monkeypatch, capsys, tmp_path, argv, needle):
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.evaluate", argv, tmp_path / "ev")
+    _refused(code, err, needle, tmp_path / "ev")
+
+
+def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint):
+    from lunar_exp.report import main as report
+
+    runs = checkpoint.parent.parent
+    (tmp_path / "done").mkdir()
+    (tmp_path / "done" / "report.md").write_text("an earlier report")
+    cases = [([str(tmp_path / "nope")], "nope"), ([str(tmp_path / "done")], "no run dirs"),
+             ([str(runs), "--include", str(tmp_path / "x.md")], "x.md"),
+             ([str(runs), "--out", str(tmp_path / "done")], "already holds a report"),
+             ([str(runs), "--bogus"], "--bogus")]
+    for argv, needle in cases:
+        with pytest.raises(SystemExit) as e:
+            report(argv)
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and len(err.splitlines()) == 1 and needle in err, (argv, err)
+    assert (tmp_path / "done" / "report.md").read_text() == "an earlier report"
+
+
+def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_path):
+    from lunar_exp.report import main as report
+
+    for name, frames, overrides in (("a", 1024, ["env.slope=0", "seed=0"]),
+                                    ("b", 1024, ["env.slope=0", "seed=1"]),
+                                    ("c", 1024, ["env.slope=8", "seed=0"]),
+                                    ("d", 2048, ["env.slope=0", "seed=2"])):
+        d = tmp_path / "sweep" / name
+        d.mkdir(parents=True)
+        (d / "run_info.json").write_text(json.dumps(
+            {"seed": 0, "overrides": overrides, "total_frames": frames}))
+        rows = [{"frames": 512, "eval/return": 1.0}, {"frames": frames, "eval/return": 2.0}]
+        text = "".join(json.dumps(r) + "\n" for r in rows)
+        if name == "b":
+            text += '{"frames": 2048, "eval/ret'            # killed mid-write
+        (d / "metrics.jsonl").write_text(text)
+    out = report([str(tmp_path / "sweep"), "--out", str(tmp_path / "rep")])
+    err = capsys.readouterr().err
+    assert "metrics.jsonl:3: unreadable line" in err and err.count("warning") == 1
+    data = json.loads((out / "report.json").read_text())
+    # slope 0 and 8 are two conditions; 1024 and 2048 frames are never averaged together
+    assert set(data) == {"env.slope=0 @ 1024 frames", "env.slope=0 @ 2048 frames", "env.slope=8"}
+    assert data["env.slope=0 @ 1024 frames"]["eval/return"]["n"] == 2
+
+
+# ---- faults --------------------------------------------------------------------------------
+
+def test_a_non_finite_update_stops_training_and_keeps_finite_checkpoints(tmp_path, monkeypatch):
+    from lunar_exp.rl.algorithms import TrainingDiverged
+    from lunar_exp.rl.algorithms.ppo import PPO
+
+    real = PPO._ppo_update
+
+    def poisoned(self, data):
+        data.set(("next", "reward"), data.get(("next", "reward")) * float("nan"))
+        return real(self, data)
+
+    monkeypatch.setattr(PPO, "_ppo_update", poisoned)
+    cfg = compose(SMOKE + ["algo.total_frames=2048", "checkpoint.every=1"])
+    with pytest.raises(TrainingDiverged, match="non-finite loss"):
+        run(cfg, tmp_path, progress=False)
+    ck_dir = tmp_path / "checkpoints"
+    assert not (ck_dir / "final.pt").exists() and not (ck_dir / "best.pt").exists()
+    for p in ck_dir.glob("*.pt"):                     # iter_000001.pt and last.pt: finite
+        ck = ckpt_io.load(p)
+        assert all(torch.isfinite(v).all() for v in ck["state"]["actor"].values()
+                   if v.is_floating_point())
+    assert not list(ck_dir.glob("*.tmp"))
+    assert all(json.loads(line) for line in open(tmp_path / "metrics.jsonl"))
+
+
+def test_diverged_training_exits_3_in_one_line(tmp_path):
+    code = textwrap.dedent("""
+        import sys
+        from lunar_exp.rl.algorithms.ppo import PPO
+        real = PPO._ppo_update
+        def poisoned(self, data):
+            data.set(("next", "reward"), data.get(("next", "reward")) * float("nan"))
+            return real(self, data)
+        PPO._ppo_update = poisoned
+        from lunar_exp.train import main
+        sys.argv = ["lunar-train", *sys.argv[1:]]
+        main()
+    """)
+    p = subprocess.run([sys.executable, "-c", code, *SMOKE, f"hydra.run.dir={tmp_path}"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 3, p.stderr[-2000:]
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith("training stopped:") and "non-finite loss" in last
+
+
+def test_a_second_writer_is_refused(tmp_path):
+    from lunar_exp.rundir import RunDirLock
+    from lunar_exp.validate import ConfigError
+
+    with RunDirLock(tmp_path):                         # another live run holds the dir
+        with pytest.raises(ConfigError, match="another process .* is writing this run dir"):
+            run(compose(SMOKE), tmp_path, progress=False)
+    assert not (tmp_path / "metrics.jsonl").exists()
+    run(compose(SMOKE), tmp_path, progress=False)      # released: the dir is usable
+    assert (tmp_path / "checkpoints" / "final.pt").is_file() and not (tmp_path / ".lock").exists()
+
+
+def test_two_concurrent_trainings_into_one_dir(tmp_path):
+    cmd = [sys.executable, "-m", "lunar_exp.train", *SMOKE, "algo.total_frames=4096",
+           f"hydra.run.dir={tmp_path}"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    codes = sorted(p.returncode for p in procs)
+    assert codes == [0, 2], outs
+    refused = next(err for (_, err), p in zip(outs, procs) if p.returncode == 2)
+    assert "run dir" in refused.strip().splitlines()[-1]
+    frames = [json.loads(l)["frames"] for l in open(tmp_path / "metrics.jsonl")]
+    assert frames == sorted(frames) and frames[-1] == 4096        # one writer's rows only
+
+
+def test_partial_checkpoint_writes_are_cleaned_on_resume(tmp_path, checkpoint):
+    import shutil
+
+    src = tmp_path / "killed"
+    shutil.copytree(checkpoint.parent.parent, src)
+    (src / "checkpoints" / "last.pt.x1y2.tmp").write_bytes(b"half a checkpoint")
+    run(compose(SMOKE + ["algo.total_frames=1536", f"resume={src / 'checkpoints' / 'final.pt'}"]),
+        tmp_path / "resumed", progress=False)
+    assert not list((src / "checkpoints").glob("*.tmp"))
+    assert ckpt_io.load(src / "checkpoints" / "last.pt")["frames"] == 1024
+
+
+def test_env_refuses_bad_actions(cfg):
+    from lunar_exp.envs.batched import BatchedLandingEnv
+
+    env = BatchedLandingEnv(cfg, 2, seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match=r"action of shape \(2, 11\): expected \(2, 12\)"):
+        env.advance(np.zeros((2, 11)))
+    bad = np.zeros((2, 12))
+    bad[1, 3] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite values in env rows \[1\]"):
+        env.advance(bad)
+    r = env.advance(np.full((2, 12), 5.0))            # out of range: clipped, reward finite
+    assert np.isfinite(r.reward).all()
+
+
+def test_strict_json_everywhere():
+    from lunar_exp import jsonio
+
+    text = jsonio.dumps({"a": float("nan"), "b": [1.0, float("inf")], "c": {"d": -float("inf")}})
+    assert json.loads(text) == {"a": None, "b": [1.0, None], "c": {"d": None}}
+    assert "NaN" not in text and "Infinity" not in text
+
+
+@pytest.mark.slow
+def test_offline_run_makes_no_network_connection(tmp_path):
+    """An offline smoke run in a subprocess whose every HTTP(S) request goes to a recording
+    proxy, and whose Python sockets record every non-local connect: neither sees one."""
+    seen = []
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    port = server.getsockname()[1]
+
+    def accept():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            seen.append(conn.recv(200))
+            conn.close()
+
+    threading.Thread(target=accept, daemon=True).start()
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    log = tmp_path / "connects.log"
+    (hook / "sitecustomize.py").write_text(textwrap.dedent(f"""
+        import socket
+        _real = socket.socket.connect
+        def connect(self, address):
+            host = address[0] if isinstance(address, tuple) else str(address)
+            if self.family in (socket.AF_INET, socket.AF_INET6) and host not in ("127.0.0.1", "::1", "localhost"):
+                with open({str(log)!r}, "a") as f:
+                    f.write(repr(address) + "\\n")
+            return _real(self, address)
+        socket.socket.connect = connect
+    """))
+    proxy = f"http://127.0.0.1:{port}"
+    env = {**__import__("os").environ, "PYTHONPATH": str(hook), "HTTP_PROXY": proxy,
+           "HTTPS_PROXY": proxy, "ALL_PROXY": proxy, "NO_PROXY": "", "WANDB_BASE_URL": proxy}
+    env.pop("WANDB_MODE", None)
+    # The detectors work: a plain HTTP request from the same setup is seen by both.
+    subprocess.run([sys.executable, "-c", "import urllib.request\ntry:\n"
+                    "    urllib.request.urlopen('http://example.com', timeout=5)\nexcept Exception:\n"
+                    "    pass"], env=env, timeout=60)
+    assert len(seen) == 1 and b"example.com" in seen[0]
+    seen.clear()
+    p = subprocess.run([sys.executable, "-m", "lunar_exp.train", "+experiment=smoke",
+                        "wandb.mode=offline", "algo.total_frames=1024", "eval.every=0",
+                        f"hydra.run.dir={tmp_path / 'run'}"],
+                       env=env, capture_output=True, text=True, timeout=300)
+    server.close()
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert list((tmp_path / "run" / "wandb").glob("offline-run-*"))
+    assert seen == [], seen
+    assert not log.exists(), log.read_text()
