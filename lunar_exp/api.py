@@ -7,7 +7,8 @@ trained policy as a plain callable. Re-exported by `lunar_exp`.
     policy = lunar_exp.load_policy("outputs/.../checkpoints/best.pt")
     action = policy(env.reset()["observation"])
 
-`overrides` are Hydra overrides of conf/config.yaml, as on the command line; a malformed
+`overrides` are Hydra overrides of conf/config.yaml, as on the command line (`scenario=tc3`
+draws that scenario's episodes; the default scenario is the training envelope); a malformed
 config raises lunar_exp.validate.ConfigError (one line naming the key) before anything is
 built.
 """
@@ -41,19 +42,25 @@ def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str
     (names: env.reward_term_names, env.diagnostic_names) can be dropped with
     ExcludeTransform("reward_terms", "diagnostics")."""
     from lunar_exp.envs.factory import make_env as _make
+    from lunar_exp.envs.factory import scenario_randomization
 
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs={num_envs!r}: must be a positive integer")
     cfg = _config(overrides)
-    return _make(cfg, num_envs, seed=seed, backend=backend, device=torch.device(device))
+    # The scenario's conditions (scenario=tc3: the hardware test 3); the default scenario,
+    # random, is the training envelope.
+    return _make(cfg, num_envs, seed=seed, randomization=scenario_randomization(cfg),
+                 backend=backend, device=torch.device(device))
 
 
 def make_composer_env(overrides=(), seed: int | None = 0):
     """The landing task as a dm_control `composer.Environment` (dm_env API): its episodes
     are those of env 0 of `make_env(overrides, seed=seed)`."""
     from lunar_exp.envs.composer_env import make_composer_env as _make
+    from lunar_exp.envs.factory import scenario_randomization
 
-    return _make(_config(overrides), seed=seed)
+    cfg = _config(overrides)
+    return _make(cfg, randomization=scenario_randomization(cfg), seed=seed)
 
 
 class Policy(TensorDictModuleBase):

@@ -168,8 +168,8 @@ def check_checkpoint(path, cfg, key: str) -> None:
         raise ConfigError(f"{key}={path}: no such checkpoint file")
     try:
         load(p, cfg)
-    except CheckpointError as e:
-        raise ConfigError(f"{key}: {e}") from None
+    except CheckpointError as e:        # its message starts "checkpoint PATH: ..."
+        raise ConfigError(str(e) if key == "checkpoint" else f"{key}: {e}") from None
 
 
 COLLECTORS = ("auto", "batched", "torchrl")

@@ -162,3 +162,17 @@ def test_readme_torchrl_ppo_example_trains(capsys):
     state = scope["optim"].state_dict()["state"]
     assert state and all(s["step"] == 16 for s in state.values())  # 4 batches x 4 epochs
     assert all(s["exp_avg"].abs().sum() > 0 for s in state.values())  # gradients reached all
+
+
+def test_make_env_draws_the_scenario_episodes():
+    env = lunar_exp.make_env(["scenario=tc3"], num_envs=3)
+    env.reset()
+    tc3 = compose_scenario("tc3")
+    assert {e.total_mass for e in env.episodes} == {tc3.total_mass.value}
+    assert {e.vertical_velocity for e in env.episodes} == {tc3.vertical_velocity.value}
+
+
+def compose_scenario(name):
+    from lunar_exp.config import compose
+
+    return compose([f"scenario={name}"]).scenario.randomization
