@@ -52,6 +52,8 @@ def drop(v: float, slope: float, extra=()) -> dict:
         round(success_step * cfg.env.control_timestep - window, 2),
         "success": success_step is not None,
         "end": CAUSES[int(last["cause"][0])],
+        # attitude against the support plane over the last 2 s (the stability window asks 2 deg)
+        "pitch_last_2s_deg": float(np.mean([i["pitch"][0] for i in infos[-100:]])),
     }
 
 
@@ -74,7 +76,9 @@ def main(extra=()):
     (ROOT / "experiments" / "results" / "drop_test.json").write_text(json.dumps(rows, indent=2))
     md = table(rows)
     doc = ROOT / "docs" / "drop_test.md"
-    doc.write_text(HEADER + md + "\n" + FOOTER)
+    sloped = [r for r in rows if r["slope_deg"] > 0]
+    doc.write_text(HEADER + md + "\n" + FOOTER.format(pitch=" and ".join(
+        f"{r['pitch_last_2s_deg']:.1f} deg at {r['vertical_velocity']} m/s" for r in sloped)))
     print(md)
     return rows, md
 
@@ -93,8 +97,8 @@ FOOTER = """
   gravity, so free fall reads 1.62 m/s^2); the paper's limits are 2.0 m/s^2 and 12 rad/s^2;
 * touchdowns: separate contact intervals of each foot (force above 1 N) at substep resolution;
 * settle time: start of the 0.9 s stability window that made the landing a success;
-* on 8 deg some feet chatter (many short contacts) and the body settles pitched about 3 deg
-  against the support plane (mean over the last 2 s: 3.0 deg at 0.3 m/s, 3.4 deg at 0.8 m/s),
+* on 8 deg some feet chatter (many short contacts) and the body settles pitched against the
+  support plane (mean over the last 2 s: {pitch}),
   above the 2 deg of the stability window, so the nominal posture never succeeds there: that
   is what the policy has to learn.
 """

@@ -18,11 +18,15 @@ soil:                        # regolith, from the paper's soil table (docs/formu
   damping_ratio: 0.7                 # contact damping ratio (not in the paper)
   impedance: 0.95                    # MuJoCo solimp d (constant): contact is linear in depth
 solver:
-  # Pyramidal cone + Newton, no noslip: elliptic/noslip cost 10-20% and change friction by <4%.
-  cone: pyramidal
+  # Elliptic cone: with the pyramidal one the contact's normal stiffness scales with friction
+  # (4.5x the soil table's at a 30 deg friction angle, 1.0x at 45 deg); elliptic gives the
+  # table's stiffness at every friction. noslip: without it the robot creeps down 8 deg at
+  # 16-21 mm/s; 3 iterations give the slip of 10 (0.05-0.2 mm in 4 s) at less cost. Both
+  # measured in docs/formulation.md ("Regolith contact").
+  cone: elliptic
   iterations: 50
   ls_iterations: 20
-  noslip_iterations: 0
+  noslip_iterations: 3
   integrator: Euler          # the only integrator for which MuJoCo's position actuator is
                              # exactly clip(kp e - kd qdot, +-limit) each physics step
 divergence_velocity: 100.0   # m/s or rad/s: any |qvel| above this ends the episode as physics

@@ -111,7 +111,9 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
     """N/m of foot-soil stiffness per unit of MuJoCo's direct solref stiffness, measured on this
     robot: stand it on flat ground with a reference solref and divide the mean foot load by the
     mean foot sinkage. MuJoCo scales direct solref by each contact's compile-time effective
-    mass, so the factor is a property of the compiled robot, not of a test block."""
+    mass, so the factor is a property of the compiled robot, not of a test block. With the
+    elliptic cone it holds at every friction coefficient; the pyramidal cone's normal stiffness
+    grows as friction falls (tests/test_stance.py)."""
     model = copy.deepcopy(model)
     data = mujoco.MjData(model)
     idx = ModelIndex(model)
