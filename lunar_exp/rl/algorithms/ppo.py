@@ -83,7 +83,7 @@ class PPO:
                 loss.backward()
                 gn = max(float(torch.nn.utils.clip_grad_norm_(g, algo.max_grad_norm)) for g in groups)
                 # Never step on a non-finite loss or gradient: the networks stay as they were.
-                for what, value in (("loss", float(loss)), ("gradient norm", gn)):
+                for what, value in (("loss", loss.detach().item()), ("gradient norm", gn)):
                     if not math.isfinite(value):
                         raise TrainingDiverged(f"PPO update: non-finite {what} ({value}) in "
                                                f"epoch {epoch + 1}; the update was not applied")
