@@ -1,21 +1,78 @@
 """What the entry points do before Hydra starts a job: compose and validate the command
 line's overrides, so that a malformed one is refused in one line (exit 2) before any run dir
 is created or any simulation starts. Hydra's own errors (an unknown option, bad override
-syntax) would otherwise exit 1 with a hint to set HYDRA_FULL_ERROR."""
+syntax) would otherwise exit 1 over several lines with a hint to set HYDRA_FULL_ERROR. A sweep
+(-m) is checked job by job: each swept value once, the other overrides at their first value."""
 from __future__ import annotations
 
 import sys
 
-# Hydra flags after which there is no single job to check (sweeps, help, completion, info).
-_HYDRA_MODES = ("-m", "--multirun", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
-                "-i", "--info", "-c", "--cfg", "-p", "--package", "--version", "-cp",
-                "--config-path", "-cn", "--config-name", "-cd", "--config-dir", "--resolve",
-                "--experimental-rerun")
+# Hydra flags after which nothing is composed (help, shell completion, version).
+_NO_JOB = ("-h", "--help", "--hydra-help", "-sc", "--shell-completion", "--version")
+# Hydra flags that take a value in the next argument.
+_WITH_VALUE = ("-c", "--cfg", "-p", "--package", "-i", "--info", "-cp", "--config-path",
+               "-cn", "--config-name", "-cd", "--config-dir", "--experimental-rerun")
+MAX_CHECKED_JOBS = 64
 
 
 def refuse(message: str, code: int = 2):
     print(f"config error: {message}", file=sys.stderr)
     sys.exit(code)
+
+
+def _one_line(exc: Exception) -> str:
+    """Hydra's message with its hints (the available options, '+key' to append) on one line."""
+    parts, options = [], []
+    for raw in str(exc).strip().splitlines():
+        line = raw.strip()
+        if not line or "HYDRA_FULL_ERROR" in line:
+            continue
+        if line.startswith("Config search path"):
+            break
+        if raw.startswith("\t") and parts and parts[-1].startswith("Available options"):
+            options.append(line)
+            continue
+        parts.append(line)
+    if options:
+        parts = [p + " " + ", ".join(options) if p.startswith("Available options") else p
+                 for p in parts]
+    return "; ".join(parts) if parts else type(exc).__name__
+
+
+def _overrides(argv) -> list[str] | None:
+    """The overrides of argv, or None where Hydra is asked for no job."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        flag = a.split("=")[0]
+        if flag in _NO_JOB:
+            return None
+        if flag in _WITH_VALUE:
+            skip = "=" not in a
+            continue
+        if a in ("-m", "--multirun", "--resolve"):
+            continue
+        if not a.startswith(("hydra.", "hydra/")):
+            out.append(a)
+    return out
+
+
+def _jobs(overrides: list[str]) -> list[list[str]]:
+    """One override list per job to check: the first value of every sweep, then each other
+    value of each sweep on its own."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]
+              if o.is_sweep_override() else [o.input_line] for o in parsed]
+    base = [v[0] for v in values]
+    jobs = [base]
+    for i, vs in enumerate(values):
+        for v in vs[1:]:
+            jobs.append(base[:i] + [v] + base[i + 1:])
+    return jobs[:MAX_CHECKED_JOBS]
 
 
 def precheck(config_name: str, argv=None, extra=None) -> None:
@@ -24,18 +81,21 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
     from lunar_exp.config import compose
     from lunar_exp.validate import ConfigError, validate
 
-    argv = sys.argv[1:] if argv is None else argv
-    if any(a.split("=")[0] in _HYDRA_MODES for a in argv):
+    overrides = _overrides(sys.argv[1:] if argv is None else argv)
+    if overrides is None:
         return
-    overrides = [a for a in argv if not a.startswith("hydra.") and not a.startswith("hydra/")]
     try:
-        cfg = compose(overrides, config_name=config_name)
-    except Exception as e:  # noqa: BLE001 - every composition failure is the user's input
-        text = str(e).strip().splitlines()
-        refuse(text[0] if text else type(e).__name__)
-    try:
-        validate(cfg)
-        if extra is not None:
-            extra(cfg)
-    except ConfigError as e:
-        refuse(str(e))
+        jobs = _jobs(overrides)
+    except Exception as e:  # noqa: BLE001 - override syntax
+        refuse(_one_line(e))
+    for job in jobs:
+        try:
+            cfg = compose(job, config_name=config_name)
+        except Exception as e:  # noqa: BLE001 - every composition failure is the user's input
+            refuse(_one_line(e))
+        try:
+            validate(cfg)
+            if extra is not None:
+                extra(cfg)
+        except ConfigError as e:
+            refuse(str(e))

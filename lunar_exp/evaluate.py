@@ -61,6 +61,7 @@ def evaluate(cfg, out_dir: Path) -> dict:
 
         export_actor(policy, new_path(out_dir / "actor.pt"))
     print(markdown(result))
+    print(f"results in {out_dir} (eval.json: summary and every episode; eval.md: this table)")
     return result
 
 
@@ -77,6 +78,11 @@ def markdown(result: dict, columns: dict | None = None) -> str:
     causes = sorted({k for s in columns.values() for k in s if k.startswith("cause/")})
     for c in causes:
         rows.append(f"| ends by {c[6:]} | " + " | ".join(f"{s.get(c, 0):.2f}" for s in columns.values()) + " |")
+    # The reward budget: each term's mean sum per episode (what the policy trades for what).
+    terms = sorted({k for s in columns.values() for k in s if k.startswith("terms/")})
+    for t in terms:
+        rows.append(f"| reward term {t[6:]} (per episode) | " + " | ".join(
+            f"{s[t]:.2f}" if s.get(t) is not None else "-" for s in columns.values()) + " |")
     title = f"Scenario `{result['scenario']}`: {result['scenario_description']}"
     return f"{title}\n\n" + "\n".join(rows) + "\n"
 

@@ -107,6 +107,11 @@ def comparison(runs) -> tuple[str, dict]:
                 cells.append("-")
         frames = int(np.mean([r["rows"][-1]["frames"] for r in rs]))
         seeds = ",".join(str(r["seed"]) for r in rs)
+        if len({r["seed"] for r in rs}) < len(rs):
+            # The same seed twice is a repeat (or a resumed run), not an independent sample.
+            print(f"report: warning: {variant}: runs share a seed ({seeds}); the +- is not a "
+                  "spread over independent seeds", file=sys.stderr)
+            seeds += " (repeated)"
         table.append(f"| {variant} | {seeds} | {frames} | " + " | ".join(cells) + " |")
         data[variant] = d
     return "\n".join(table) + "\n", data
@@ -185,5 +190,11 @@ def main(argv=None):
     return out
 
 
-if __name__ == "__main__":
+def console() -> None:
+    """The lunar-report entry point: exit 0 once the report is written (main returns its dir,
+    which a console script would take for an exit status)."""
     main()
+
+
+if __name__ == "__main__":
+    console()

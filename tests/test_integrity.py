@@ -193,14 +193,15 @@ def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint):
 def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_path):
     from lunar_exp.report import main as report
 
-    for name, frames, overrides in (("a", 1024, ["env.slope=0", "seed=0"]),
-                                    ("b", 1024, ["env.slope=0", "seed=1"]),
-                                    ("c", 1024, ["env.slope=8", "seed=0"]),
-                                    ("d", 2048, ["env.slope=0", "seed=2"])):
+    for name, frames, seed, overrides in (("a", 1024, 0, ["env.slope=0", "seed=0"]),
+                                          ("b", 1024, 1, ["env.slope=0", "seed=1"]),
+                                          ("c", 1024, 0, ["env.slope=8", "seed=0"]),
+                                          ("c2", 1024, 0, ["env.slope=8", "seed=0"]),
+                                          ("d", 2048, 2, ["env.slope=0", "seed=2"])):
         d = tmp_path / "sweep" / name
         d.mkdir(parents=True)
         (d / "run_info.json").write_text(json.dumps(
-            {"seed": 0, "overrides": overrides, "total_frames": frames}))
+            {"seed": seed, "overrides": overrides, "total_frames": frames}))
         rows = [{"frames": 512, "eval/return": 1.0}, {"frames": frames, "eval/return": 2.0}]
         text = "".join(json.dumps(r) + "\n" for r in rows)
         if name == "b":
@@ -208,7 +209,8 @@ def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_pa
         (d / "metrics.jsonl").write_text(text)
     out = report([str(tmp_path / "sweep"), "--out", str(tmp_path / "rep")])
     err = capsys.readouterr().err
-    assert "metrics.jsonl:3: unreadable line" in err and err.count("warning") == 1
+    assert "metrics.jsonl:3: unreadable line" in err and err.count("warning") == 2
+    assert "env.slope=8: runs share a seed (0,0)" in err     # a repeat is not a second seed
     data = json.loads((out / "report.json").read_text())
     # slope 0 and 8 are two conditions; 1024 and 2048 frames are never averaged together
     assert set(data) == {"env.slope=0 @ 1024 frames", "env.slope=0 @ 2048 frames", "env.slope=8"}
