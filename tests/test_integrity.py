@@ -66,6 +66,9 @@ BAD_TRAIN = [
     (["eval.every=-1"], "eval.every"), (["checkpoint.every=-1"], "checkpoint.every"),
     (["wandb.mode=cloud"], "wandb.mode"), (["env.slope=[1"], "[1"),
     (["resume=/no/such/file.pt"], "resume"),
+    # a sweep is checked job by job; --cfg composes too
+    (["-m", "seed=0,1", "env.slope=0,95"], "env.slope=95"), (["-m", "env.slop=0,8"], "env.slop"),
+    (["--cfg", "job", "rewrd=paper"], "+rewrd=paper"),
 ]
 
 
@@ -188,6 +191,14 @@ def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint):
         err = capsys.readouterr().err.strip()
         assert e.value.code == 2 and len(err.splitlines()) == 1 and needle in err, (argv, err)
     assert (tmp_path / "done" / "report.md").read_text() == "an earlier report"
+
+
+def test_report_console_script_exits_0(monkeypatch, tmp_path, checkpoint):
+    from lunar_exp.report import console
+
+    monkeypatch.setattr(sys, "argv", ["lunar-report", str(checkpoint.parent.parent),
+                                      "--out", str(tmp_path / "rep")])
+    assert console() is None and (tmp_path / "rep" / "report.md").is_file()
 
 
 def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_path):
