@@ -13,7 +13,7 @@ import numpy as np
 
 from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
-from lunar_exp.sim.model import build_model
+from lunar_exp.sim.model import build_model, stand
 from lunar_exp.sim.surface import BURIED_DEPTH, soil_stiffness
 
 
@@ -42,20 +42,8 @@ def standing_stiffness(cfg, friction_angle: float, stiffness_modulus: float,
                   stiffness_modulus=stiffness_modulus, protrusion_count=0)
     E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
     E.place_robot(m, d, c.index, ep, rob)
-    n = int(seconds / m.opt.timestep)
-    depth, force, f6 = [], [], np.zeros(6)
-    feet = set(c.index.feet.tolist())
-    for i in range(n):
-        mujoco.mj_step(m, d)
-        if i < n // 2:
-            continue
-        for k in range(d.ncon):
-            if {d.contact.geom1[k], d.contact.geom2[k]} & feet:
-                mujoco.mj_contactForce(m, d, k, f6)
-                depth.append(-d.contact.dist[k])
-                force.append(f6[0])
-    return float(np.mean(force) / np.mean(depth) / soil_stiffness(stiffness_modulus,
-                                                                   rob.leg.foot_radius))
+    load, sinkage = stand(m, d, c.index.feet, seconds)
+    return float(load / sinkage / soil_stiffness(stiffness_modulus, rob.leg.foot_radius))
 
 
 def landing(cfg, seconds: float = 8.0, **episode) -> dict:

@@ -125,19 +125,27 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
     apply_episode(model, idx, ep, robot_cfg, damping_ratio=1.0, calibration=1.0)
     model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
     place_robot(model, data, idx, ep, robot_cfg)
+    load, sinkage = stand(model, data, idx.feet, seconds)
+    return load / (sinkage * reference_stiffness)
+
+
+def stand(model: mujoco.MjModel, data: mujoco.MjData, feet, seconds: float) -> tuple[float, float]:
+    """Step a placed robot for `seconds`; -> (mean normal load, mean sinkage) of its foot
+    contacts over the second half (N, m)."""
     n = int(seconds / model.opt.timestep)
     depth, force = [], []
     f6 = np.zeros(6)
+    feet = set(np.asarray(feet).tolist())
     for i in range(n):
         mujoco.mj_step(model, data)
         if i < n // 2:
             continue
         for c in range(data.ncon):
-            if data.contact.geom1[c] in idx.feet or data.contact.geom2[c] in idx.feet:
+            if data.contact.geom1[c] in feet or data.contact.geom2[c] in feet:
                 mujoco.mj_contactForce(model, data, c, f6)
                 depth.append(-data.contact.dist[c])
                 force.append(f6[0])
     if not depth or np.mean(depth) <= 0:
-        raise RuntimeError("contact calibration: the robot did not stand on its feet")
-    return float(np.mean(force) / (np.mean(depth) * reference_stiffness))
+        raise RuntimeError("the robot did not stand on its feet")
+    return float(np.mean(force)), float(np.mean(depth))
 
