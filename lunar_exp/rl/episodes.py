@@ -4,7 +4,7 @@ accumulator, lunar_exp.task.metrics.EpisodeMetrics."""
 from __future__ import annotations
 
 from lunar_exp.envs.torchrl_env import DIAGNOSTIC_NAMES
-from lunar_exp.task.metrics import READS, EpisodeMetrics, summarize  # noqa: F401 (re-export)
+from lunar_exp.task.metrics import READS, EpisodeMetrics
 
 _DIAG_INDEX = {k: DIAGNOSTIC_NAMES.index(k) for k in READS}
 

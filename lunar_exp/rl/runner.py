@@ -17,10 +17,11 @@ from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.algorithms import make_algorithm
 from lunar_exp.rl.collect import BatchedCollector
-from lunar_exp.rl.episodes import EpisodeTracker, summarize
+from lunar_exp.rl.episodes import EpisodeTracker
 from lunar_exp.rl.models import obs_size
 from lunar_exp.rl.policies import evaluate_policy
 from lunar_exp.rundir import clean_partial
+from lunar_exp.task.metrics import summarize
 
 
 def resolve_device(name: str) -> torch.device:
