@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import sys
 
-# Hydra flags after which nothing is composed (help, shell completion, version).
-_NO_JOB = ("-h", "--help", "--hydra-help", "-sc", "--shell-completion", "--version")
+# Hydra flags after which this check steps aside: nothing is composed (help, completion,
+# version), or another config or search path is (-cn, -cd, -cp), or a recorded run (-r).
+_LEAVE_TO_HYDRA = ("-h", "--help", "--hydra-help", "-sc", "--shell-completion", "--version",
+                   "-cn", "--config-name", "-cd", "--config-dir", "-cp", "--config-path",
+                   "-r", "--run", "--experimental-rerun")
 # Hydra flags that take a value in the next argument.
-_WITH_VALUE = ("-c", "--cfg", "-p", "--package", "-i", "--info", "-cp", "--config-path",
-               "-cn", "--config-name", "-cd", "--config-dir", "--experimental-rerun")
+_WITH_VALUE = ("-c", "--cfg", "-p", "--package", "-i", "--info")
 MAX_CHECKED_JOBS = 64
 
 
@@ -47,7 +49,7 @@ def _overrides(argv) -> list[str] | None:
             skip = False
             continue
         flag = a.split("=")[0]
-        if flag in _NO_JOB:
+        if flag in _LEAVE_TO_HYDRA:
             return None
         if flag in _WITH_VALUE:
             skip = "=" not in a
@@ -65,8 +67,11 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     parsed = OverridesParser.create().parse_overrides(overrides)
-    values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]
-              if o.is_sweep_override() else [o.input_line] for o in parsed]
+    try:
+        values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]
+                  if o.is_sweep_override() else [o.input_line] for o in parsed]
+    except Exception:  # noqa: BLE001 - glob() and interval() sweeps expand only inside Hydra
+        return []
     base = [v[0] for v in values]
     jobs = [base]
     for i, vs in enumerate(values):
@@ -75,15 +80,32 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
     return jobs[:MAX_CHECKED_JOBS]
 
 
+def _check_run_dir(argv) -> None:
+    """A run dir given on the command line that already holds a run is refused before Hydra
+    writes its notes (.hydra/, the job log) into it."""
+    from pathlib import Path
+
+    for a in argv:
+        if a.startswith("hydra.run.dir="):
+            d = Path(a.split("=", 1)[1])
+            for old in ("metrics.jsonl", "checkpoints"):
+                if (d / old).exists():
+                    refuse(f"hydra.run.dir={d}: already holds a run ({old}); choose a new run "
+                           "dir (resume=PATH continues a run into a new one)")
+
+
 def precheck(config_name: str, argv=None, extra=None) -> None:
     """Exit 2 with one line unless the overrides in argv compose and validate. `extra`: a
     further check of the composed config (raising ConfigError)."""
     from lunar_exp.config import compose
     from lunar_exp.validate import ConfigError, validate
 
-    overrides = _overrides(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else argv
+    overrides = _overrides(argv)
     if overrides is None:
         return
+    if config_name == "config":
+        _check_run_dir(argv)
     try:
         jobs = _jobs(overrides)
     except Exception as e:  # noqa: BLE001 - override syntax

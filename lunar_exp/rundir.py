@@ -39,8 +39,9 @@ class RunDirLock:
         return self
 
     def __exit__(self, *exc):
+        # The file stays: deleting it would let a process that opened it before and one that
+        # creates a new one both hold "the" lock.
         if self._fd is not None:
-            self.path.unlink(missing_ok=True)
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
@@ -55,20 +56,22 @@ def is_busy(run_dir) -> bool:
         return True
 
 
-def clean_partial(directory) -> list[Path]:
-    """Remove the temp files of writes that were killed (`*.tmp`), unless the run that owns
-    the directory is still alive. Returns what was removed."""
-    directory = Path(directory)
-    if not directory.is_dir():
+def clean_partial(checkpoints_dir) -> list[Path]:
+    """Remove the temp files of checkpoint writes that were killed (atomic_save's
+    `NAME.pt.XXXX.tmp`) from a run's checkpoints/ dir, holding the run's lock while doing so;
+    nothing if another process holds it or the dir is not a checkpoints/ dir. Returns what was
+    removed."""
+    directory = Path(checkpoints_dir)
+    if directory.name != "checkpoints" or not directory.is_dir():
         return []
-    run_dir = directory.parent if directory.name == "checkpoints" else directory
-    if (run_dir / LOCK).exists() and is_busy(run_dir):
+    try:
+        with RunDirLock(directory.parent):
+            removed = sorted(directory.glob("*.pt.*.tmp"))
+            for p in removed:
+                p.unlink(missing_ok=True)
+            return removed
+    except RunDirBusy:
         return []
-    removed = []
-    for p in directory.glob("*.tmp"):
-        p.unlink(missing_ok=True)
-        removed.append(p)
-    return removed
 
 
 def new_path(path) -> Path:

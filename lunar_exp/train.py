@@ -98,6 +98,9 @@ def _hydra_main(cfg: DictConfig) -> None:
     from lunar_exp.rl.algorithms import TrainingDiverged
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    # In a sweep, a job that is refused or diverges ends itself, not the sweep: Hydra's
+    # launcher stops every remaining job on a SystemExit.
+    sweep = HydraConfig.get().mode.name == "MULTIRUN"
     try:
         validate(cfg)
         choices, group, overrides = _sweep_group()
@@ -105,20 +108,26 @@ def _hydra_main(cfg: DictConfig) -> None:
     except ConfigError as e:
         _forget_empty_run_dir(run_dir)
         print(f"config error: {e}", file=sys.stderr)
-        sys.exit(2)
+        if not sweep:
+            sys.exit(2)
     except TrainingDiverged as e:
         print(f"training stopped: {e}; the checkpoints hold the last finite networks",
               file=sys.stderr)
-        sys.exit(3)
+        if not sweep:
+            sys.exit(3)
 
 
 def _forget_empty_run_dir(run_dir: Path) -> None:
-    """A refused config leaves no run dir behind: only Hydra's own .hydra/ notes (written
-    before the config is checked) are removed, and only if nothing else is there."""
+    """A refused config leaves no run dir behind: only Hydra's own notes (.hydra/ and the job
+    log, written before the config is checked) are removed, and only if nothing else is there."""
     import shutil
 
-    if run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra"}:
-        shutil.rmtree(run_dir / ".hydra", ignore_errors=True)
+    if not run_dir.is_dir():
+        return
+    entries = list(run_dir.iterdir())
+    if all(p.name == ".hydra" or p.suffix == ".log" for p in entries):
+        for p in entries:
+            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
         try:
             run_dir.rmdir()
         except OSError:

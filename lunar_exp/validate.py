@@ -167,9 +167,15 @@ def check_checkpoint(path, cfg, key: str) -> None:
     if not p.is_file():
         raise ConfigError(f"{key}={path}: no such checkpoint file")
     try:
-        load(p, cfg)
+        ck = load(p, cfg)
     except CheckpointError as e:        # its message starts "checkpoint PATH: ..."
         raise ConfigError(str(e) if key == "checkpoint" else f"{key}: {e}") from None
+    if key == "resume":                 # resume builds the networks from this config
+        for k in ("name", "hidden", "activation"):
+            mine = OmegaConf.to_container(cfg.algo, resolve=True)[k]
+            if ck["config"]["algo"].get(k) != mine:
+                raise ConfigError(f"resume: {path} was trained with algo.{k}="
+                                  f"{ck['config']['algo'].get(k)}, this config has {mine}")
 
 
 COLLECTORS = ("auto", "batched", "torchrl")

@@ -176,3 +176,16 @@ def compose_scenario(name):
     from lunar_exp.config import compose
 
     return compose([f"scenario={name}"]).scenario.randomization
+
+
+@pytest.mark.parametrize("backend", ["batched", "composer"])
+def test_a_reopened_env_goes_on_with_its_streams(backend):
+    env = lunar_exp.make_env(SHORT, num_envs=2, seed=4, backend=backend)
+    first = env.reset()["observation"]
+    second = env.reset()["observation"]               # the next episodes of the streams
+    env.close()
+    env.set_seed(4)                                   # allowed while closed
+    again = env.reset()["observation"]
+    torch.testing.assert_close(again, first, rtol=0, atol=1e-6)
+    env.close()
+    torch.testing.assert_close(env.reset()["observation"], second, rtol=0, atol=1e-6)

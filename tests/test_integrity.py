@@ -69,6 +69,7 @@ BAD_TRAIN = [
     # a sweep is checked job by job; --cfg composes too
     (["-m", "seed=0,1", "env.slope=0,95"], "env.slope=95"), (["-m", "env.slop=0,8"], "env.slop"),
     (["--cfg", "job", "rewrd=paper"], "+rewrd=paper"),
+    (["+experiment=smoke", "algo.hidden=[8,8]", "resume=__CHECKPOINT__"], "algo.hidden"),
 ]
 
 
@@ -88,17 +89,52 @@ def _refused(code, err, needle, run_dir):
     assert not run_dir.exists()             # nothing created: the dir can be used as is
 
 
-@pytest.mark.parametrize("argv, needle", BAD_TRAIN, ids=[" ".join(a) for a, _ in BAD_TRAIN])
-def test_train_refuses_in_one_line(monkeypatch, capsys, tmp_path, argv, needle):
-    code, err = _cli(monkeypatch, capsys, "lunar_exp.train", argv, tmp_path / "run")
-    _refused(code, err, needle, tmp_path / "run")
-
-
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     d = tmp_path_factory.mktemp("trained")
     run(compose(SMOKE), d, progress=False)
     return d / "checkpoints" / "final.pt"
+
+
+@pytest.mark.parametrize("argv, needle", BAD_TRAIN, ids=[" ".join(a) for a, _ in BAD_TRAIN])
+def test_train_refuses_in_one_line(monkeypatch, capsys, tmp_path, checkpoint, argv, needle):
+    argv = [a.replace("__CHECKPOINT__", str(checkpoint)) for a in argv]
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.train", argv, tmp_path / "run")
+    _refused(code, err, needle, tmp_path / "run")
+
+
+def test_a_refused_run_dir_keeps_its_hydra_notes(monkeypatch, capsys, checkpoint):
+    run_dir = checkpoint.parent.parent
+    (run_dir / ".hydra").mkdir(exist_ok=True)
+    (run_dir / ".hydra" / "overrides.yaml").write_text("ORIGINAL")
+    monkeypatch.setattr(sys, "argv", ["lunar-train", *SMOKE, f"hydra.run.dir={run_dir}"])
+    from lunar_exp.train import main
+    with pytest.raises(SystemExit) as e:
+        main()
+    assert e.value.code == 2 and "already holds a run" in capsys.readouterr().err
+    assert (run_dir / ".hydra" / "overrides.yaml").read_text() == "ORIGINAL"
+
+
+def test_one_bad_job_does_not_end_a_sweep(tmp_path):
+    # The second job's update diverges; the third still runs.
+    code = textwrap.dedent("""
+        import sys
+        from lunar_exp.rl.algorithms.ppo import PPO
+        real = PPO._ppo_update
+        def poisoned(self, data):
+            if self.cfg.lr > 1e-3:
+                data.set(("next", "reward"), data.get(("next", "reward")) * float("nan"))
+            return real(self, data)
+        PPO._ppo_update = poisoned
+        from lunar_exp.train import main
+        sys.argv = ["lunar-train", *sys.argv[1:]]
+        main()
+    """)
+    p = subprocess.run([sys.executable, "-c", code, "-m", *SMOKE, "algo.lr=3e-4,1e-2,2e-4",
+                        f"hydra.sweep.dir={tmp_path}"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    finals = sorted(q.parent.parent.name for q in tmp_path.rglob("final.pt"))
+    assert len(finals) == 2 and "training stopped:" in p.stderr
 
 
 def _bad_files(tmp, good):
@@ -283,7 +319,7 @@ def test_a_second_writer_is_refused(tmp_path):
             run(compose(SMOKE), tmp_path, progress=False)
     assert not (tmp_path / "metrics.jsonl").exists()
     run(compose(SMOKE), tmp_path, progress=False)      # released: the dir is usable
-    assert (tmp_path / "checkpoints" / "final.pt").is_file() and not (tmp_path / ".lock").exists()
+    assert (tmp_path / "checkpoints" / "final.pt").is_file()
 
 
 def test_two_concurrent_trainings_into_one_dir(tmp_path):
@@ -306,9 +342,10 @@ def test_partial_checkpoint_writes_are_cleaned_on_resume(tmp_path, checkpoint):
     src = tmp_path / "killed"
     shutil.copytree(checkpoint.parent.parent, src)
     (src / "checkpoints" / "last.pt.x1y2.tmp").write_bytes(b"half a checkpoint")
+    (src / "checkpoints" / "notes.tmp").write_text("not ours")             # kept: not a checkpoint's
     run(compose(SMOKE + ["algo.total_frames=1536", f"resume={src / 'checkpoints' / 'final.pt'}"]),
         tmp_path / "resumed", progress=False)
-    assert not list((src / "checkpoints").glob("*.tmp"))
+    assert [p.name for p in (src / "checkpoints").glob("*.tmp")] == ["notes.tmp"]
     assert ckpt_io.load(src / "checkpoints" / "last.pt")["frames"] == 1024
 
 

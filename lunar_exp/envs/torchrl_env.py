@@ -130,6 +130,10 @@ class ComposerLandingEnv(LandingEnvBase):
 
     def _set_seed(self, seed: int | None):
         super()._set_seed(seed)
+        if self._envs is not None:
+            self._sync_streams()
+
+    def _sync_streams(self):
         # composer draws every episode from its environment's random_state object.
         for env, rng in zip(self._envs, self.rngs):
             env.random_state.set_state(rng.get_state())
@@ -139,9 +143,9 @@ class ComposerLandingEnv(LandingEnvBase):
                                for k in O.LAYOUT])
 
     def _reset(self, tensordict=None, **kwargs):
-        if self._envs is None:
+        if self._envs is None:       # reopened: the streams go on where they were, as batched
             self._open()
-            self._set_seed(self._seed)
+            self._sync_streams()
         rows = self._reset_rows_of(tensordict, self.N)
         obs = np.zeros((self.N, O.SIZE), np.float32) if self._obs is None else self._obs.copy()
         for i in rows:
@@ -170,7 +174,8 @@ class ComposerLandingEnv(LandingEnvBase):
 
     def close(self, *, raise_if_closed: bool = True):
         if self._envs is not None:
-            for env in self._envs:
+            for env, rng in zip(self._envs, self.rngs):
+                rng.set_state(env.random_state.get_state())      # kept for a reopen
                 env.close()
             self._envs = None
             self._obs = None

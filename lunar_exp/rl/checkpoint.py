@@ -47,6 +47,7 @@ def robot_signature(cfg) -> str:
 def atomic_save(obj, path: Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # NAME.pt.XXXX.tmp: the pattern rundir.clean_partial removes after a killed write
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     os.close(fd)
     try:

@@ -35,10 +35,9 @@ class EpisodeTracker:
 
 
 def first_episodes(td, num_envs: int, term_names) -> list[dict]:
-    """The first finished episode of each env in an evaluation rollout [N, T]."""
-    seen, out = set(), []
+    """The first finished episode of each env in an evaluation rollout [N, T], in env order
+    (episode i is env i's, i.e. its seed stream's, whichever finished first)."""
+    first = {}
     for i, ep in EpisodeTracker(num_envs, term_names).update_indexed(td):
-        if i not in seen:
-            seen.add(i)
-            out.append(ep)
-    return out
+        first.setdefault(i, ep)
+    return [first[i] for i in sorted(first)]
