@@ -3,8 +3,9 @@
 `RunDirLock` holds an exclusive flock on RUN_DIR/.lock for the life of a run: a second
 process refuses the dir in one line. The kernel releases the lock when its process dies, so a
 crashed run never leaves a stale lock. Writes go to a temp file renamed into place; a killed
-write leaves `*.tmp`, which `clean_partial` removes once no process holds the dir. `new_path` / `write_new` pick
-name.1.ext, name.2.ext, ... rather than overwrite an earlier result."""
+checkpoint write leaves `NAME.pt.XXXX.tmp`, which `clean_partial` removes once no process
+holds the dir. `new_path` / `write_new` pick name.1.ext, name.2.ext, ... rather than overwrite
+an earlier result."""
 from __future__ import annotations
 
 import fcntl
@@ -45,15 +46,6 @@ class RunDirLock:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
-
-
-def is_busy(run_dir) -> bool:
-    """Some live process holds run_dir's lock."""
-    try:
-        with RunDirLock(run_dir):
-            return False
-    except RunDirBusy:
-        return True
 
 
 def clean_partial(checkpoints_dir) -> list[Path]:
