@@ -7,6 +7,7 @@ defaults:
   - reward: paper               # after randomization: an ablation may override it
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
+  - video: default            # rendering of landings (evaluate video=true, eval.video_every)
   - _self_
 
 seed: 0
@@ -18,6 +19,9 @@ eval:
   every: 50                   # iterations between evaluations (0: only at the end); one costs
                               # about as much as 3 iterations (16 episodes of up to 400 steps)
   episodes: 16
+  video_every: 10             # evaluations between videos of its episode 0 (0: none), into the
+                              # run dir's videos/ and wandb; one costs about 30 s for a whole
+                              # 8 s episode on 2 cores (conf/video)
   seed: 0                     # the evaluation episodes' stream: every run (any seed) of a
                               # sweep scores the same fixed episodes (lunar_exp/seeding.py)
 checkpoint:

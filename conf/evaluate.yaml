@@ -1,4 +1,5 @@
 # python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  [scenario=tc3] [episodes=N]
+#   [video=true [compare=nominal|PATH]]  (video settings: conf/video)
 defaults:
   - config
   - _self_
@@ -7,6 +8,8 @@ policy: checkpoint            # checkpoint | nominal (zero residual: the nominal
 checkpoint: null
 episodes: 32
 export: false                 # also write the actor as TorchScript (actor.pt)
+compare: null                 # with video=true: nominal or a second checkpoint, shown beside the
+                              # policy on the same episodes
 hydra:
   run:
     dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${scenario.name}_${policy}

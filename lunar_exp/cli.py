@@ -94,6 +94,18 @@ def _check_run_dir(argv) -> None:
                            "dir (resume=PATH continues a run into a new one)")
 
 
+def expand_video_flag(argv) -> list[str]:
+    """`video=true|false` -> `video.enabled=...`: video is a config group of settings
+    (conf/video), whose value Hydra would otherwise read as an option name, and refuse."""
+    out = []
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if sep and key.lstrip("+") == "video" and value.strip().lower() in ("true", "false"):
+            a = f"video.enabled={value.strip().lower()}"
+        out.append(a)
+    return out
+
+
 def precheck(config_name: str, argv=None, extra=None) -> None:
     """Exit 2 with one line unless the overrides in argv compose and validate. `extra`: a
     further check of the composed config (raising ConfigError)."""
@@ -116,7 +128,7 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
         except Exception as e:  # noqa: BLE001 - every composition failure is the user's input
             refuse(_one_line(e))
         try:
-            validate(cfg)
+            validate(cfg, config_name)
             if extra is not None:
                 extra(cfg)
         except ConfigError as e:

@@ -1,7 +1,9 @@
 """python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  scenario=tc1|tc2|tc3|random
+                              [video=true [compare=nominal|PATH]]
 
 Scores a policy on a scenario with a deterministic policy; writes eval.json (summary and every
-episode) and eval.md (the paper's 7.2 metrics) into the run dir."""
+episode), eval.md (the paper's 7.2 metrics and the accelerations of episode 0 over time) and,
+with video=true, MP4s of the first video.episodes episodes into the run dir."""
 from __future__ import annotations
 
 import math
@@ -20,14 +22,59 @@ from lunar_exp.validate import ConfigError, check_checkpoint, validate
 MAX_BATCH = 64
 
 
-def load_policy(cfg):
-    """-> (policy module, description)."""
+def load_policy(cfg, which: str | None = None):
+    """-> (policy module, description) of `which` ("nominal" or a checkpoint path; default:
+    the config's policy)."""
     from lunar_exp.rl.policies import NominalPolicy, checkpoint_policy
 
-    if cfg.policy == "nominal":
+    which = which or ("nominal" if cfg.policy == "nominal" else cfg.checkpoint)
+    if which == "nominal":
         return NominalPolicy(), "nominal (zero residual)"
-    _, policy, desc = checkpoint_policy(cfg.checkpoint, cfg)
+    _, policy, desc = checkpoint_policy(which, cfg)
     return policy, desc
+
+
+def media(cfg, policy, desc: str, rand, out_dir: Path, first_episode: dict) -> str:
+    """Episode 0's accelerations over time (PNG), and with video.enabled the videos of the
+    first video.episodes episodes (MP4, `compare` beside); -> their Markdown for eval.md.
+    Both re-run their episodes on the reference stepper at physics-substep resolution."""
+    from lunar_exp.analysis.phases import plot_accelerations
+    from lunar_exp.analysis.record import record_episode
+    from lunar_exp.video.clip import limits_of
+
+    def record(pol, i):
+        return record_episode(cfg, pol, rand, seed=cfg.seed, purpose="eval", stream=i)
+
+    limits = limits_of(cfg)
+    rec0 = record(policy, 0)
+    png = new_path(out_dir / "accelerations.png")
+    peak = float(max(rec0.info["peak_lin_acc"]))
+    plot_accelerations(rec0, png, limits, f"{cfg.scenario.name}, episode 0: {desc}")
+    md = [f"\n## Episode 0 over time\n\n![accelerations of episode 0]({png.name})\n\n"
+          f"Re-run on the reference stepper: episode-peak linear acceleration {peak:.2f} m/s^2 "
+          f"(eval.json's episode 0: {first_episode['peak_lin_acc']:.2f}).\n"]
+    if not cfg.video.enabled:
+        return "".join(md)
+    from lunar_exp.video import gl
+    from lunar_exp.video.clip import ClipSettings, write_clip
+
+    backend = gl.select_backend()
+    other = load_policy(cfg, cfg.compare) if cfg.compare else None
+    settings = ClipSettings.from_config(cfg.video)
+    md.append("\n## Videos\n\n")
+    for i in range(cfg.video.episodes):
+        recs, titles = [rec0 if i == 0 else record(policy, i)], [desc]
+        if other is not None:
+            recs.append(record(other[0], i))
+            titles.append(other[1])
+        name = f"video_ep{i:03d}" + ("_compare" if other is not None else "") + ".mp4"
+        info = write_clip(recs, titles, new_path(out_dir / name), settings, cfg.video, limits,
+                          backend)
+        print(f"video: {info['path']} ({info['frames']} frames, {info['render_fps']:.1f} "
+              "frames/s rendered)")
+        md.append(f"* [episode {i}]({Path(info['path']).name})" +
+                  (f": left {titles[0]}, right {titles[1]}" if other is not None else "") + "\n")
+    return "".join(md)
 
 
 def evaluate(cfg, out_dir: Path) -> dict:
@@ -54,8 +101,9 @@ def evaluate(cfg, out_dir: Path) -> dict:
               "summary": summary, "episodes": episodes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    extra = media(cfg, policy, desc, rand, out_dir, episodes[0])
     write_new(out_dir / "eval.json", jsonio.dumps(result, indent=2))
-    write_new(out_dir / "eval.md", markdown(result))
+    write_new(out_dir / "eval.md", markdown(result) + extra)
     if cfg.export and cfg.policy == "checkpoint":
         from lunar_exp.rl.export import export_actor
 
@@ -87,22 +135,44 @@ def markdown(result: dict, columns: dict | None = None) -> str:
     return f"{title}\n\n" + "\n".join(rows) + "\n"
 
 
-def check(cfg) -> None:
-    """The evaluate-only keys (validate() checks the rest)."""
+def check_policy(cfg) -> None:
+    """policy and checkpoint (evaluate's and the viewer's)."""
     if cfg.policy not in ("checkpoint", "nominal"):
         raise ConfigError(f"policy={cfg.policy!r}: allowed ['checkpoint', 'nominal']")
     if cfg.policy == "checkpoint":
         if not isinstance(cfg.checkpoint, str) or not cfg.checkpoint:
             raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal)")
         check_checkpoint(cfg.checkpoint, cfg, "checkpoint")
+
+
+def check(cfg) -> None:
+    """The evaluate-only keys (validate() checks the rest)."""
+    check_policy(cfg)
     if not isinstance(cfg.episodes, int) or not 1 <= cfg.episodes <= 100_000:
         raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, 100000]")
+    if cfg.compare is not None:
+        if not cfg.video.enabled:
+            raise ConfigError(f"compare={cfg.compare}: shown beside the policy in the videos; "
+                              "needs video=true")
+        if cfg.compare != "nominal":
+            check_checkpoint(cfg.compare, cfg, "compare")
+    if cfg.video.enabled:
+        if cfg.video.episodes > cfg.episodes:
+            raise ConfigError(f"video.episodes={cfg.video.episodes}: more than the "
+                              f"episodes={cfg.episodes} evaluated")
+        from lunar_exp.video import gl
+
+        try:
+            gl.select_backend()
+        except gl.NoGLBackend as e:
+            raise ConfigError(f"video=true: {e}") from None
 
 
 def main() -> None:
     """The console entry point (lunar-evaluate, python -m lunar_exp.evaluate)."""
-    from lunar_exp.cli import precheck
+    from lunar_exp.cli import expand_video_flag, precheck
 
+    sys.argv[1:] = expand_video_flag(sys.argv[1:])
     precheck("evaluate", extra=check)
     _hydra_main()
 
@@ -110,7 +180,7 @@ def main() -> None:
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
     try:
-        validate(cfg)
+        validate(cfg, "evaluate")
         check(cfg)
     except ConfigError as e:
         print(f"config error: {e}", file=sys.stderr)

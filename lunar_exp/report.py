@@ -2,8 +2,9 @@
 
 Reads local run dirs (no wandb server needed): each run's run_info.json (Hydra choices, seed),
 metrics.jsonl and summary.json. Writes report.md with the comparison table of the reward
-variants (mean +- std over seeds of the last evaluation) and learning curves (PNG), followed by
-any included Markdown (test-condition tables, phase analysis)."""
+variants (mean +- std over seeds of the last evaluation), learning curves (PNG) and links to
+each run's evaluation videos (videos/), followed by any included Markdown (test-condition
+tables, phase analysis)."""
 from __future__ import annotations
 
 import argparse
@@ -147,6 +148,21 @@ def curves(runs, png: Path):
     plt.close(fig)
 
 
+def video_links(runs, out: Path) -> str:
+    """Links (relative to the report) to each run's evaluation videos (run_dir/videos/, written
+    every eval.video_every evaluations), newest last; empty when no run has any."""
+    import os
+
+    lines = []
+    for r in runs:
+        videos = sorted((r["dir"] / "videos").glob("*.mp4"))
+        if videos:
+            links = ", ".join(f"[{v.stem.removeprefix('eval_')}]({os.path.relpath(v, out)})"
+                              for v in videos)
+            lines.append(f"* {r['variant']} (seed {r['seed']}, {r['dir'].name}): {links}")
+    return "## Evaluation videos\n\n" + "\n".join(lines) + "\n" if lines else ""
+
+
 def _refuse(msg: str):
     print(f"report: {msg}", file=sys.stderr)
     sys.exit(2)
@@ -182,6 +198,7 @@ def main(argv=None):
     md = [f"# {args.title}\n", f"{len(runs)} runs from {', '.join(map(str, args.paths))}; "
           "each cell is the mean +- std over seeds of the run's last evaluation.\n", table,
           "![learning curves](learning_curves.png)\n"]
+    md.append(video_links(runs, out))
     for inc in args.include:
         md.append(Path(inc).read_text())
     (out / "report.md").write_text("\n".join(md))

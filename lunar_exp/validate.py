@@ -189,9 +189,55 @@ MAX_HIDDEN = 8192              # units per hidden layer
 DEVICES = ("auto", "cpu", "cuda")
 
 
-def validate(cfg) -> None:
-    """Raise ConfigError on the first problem found."""
-    check_schema(cfg, "evaluate" if "policy" in cfg else "config")
+MAX_VIDEO_PX = 3840           # px of one picture's side (4K)
+MAX_VIDEO_EPISODES = 64
+MAX_GRID_LINES = 400          # per direction, drawn every frame
+
+
+def _even_px(cfg, key: str, lo: int):
+    v = _num(cfg, key, lo=lo, hi=MAX_VIDEO_PX, integer=True)
+    if v % 2:
+        raise ConfigError(f"{key}={v}: must be even (H.264 video needs even sizes)")
+    return v
+
+
+def validate_video(cfg) -> None:
+    """conf/video: sizes, rates and the camera."""
+    _num(cfg, "video.episodes", lo=1, hi=MAX_VIDEO_EPISODES, integer=True)
+    _even_px(cfg, "video.width", 16)
+    _even_px(cfg, "video.height", 16)
+    _even_px(cfg, "video.strip_height", 40)              # five rows of text
+    fps = _num(cfg, "video.fps", lo=0, lo_open=True)
+    dt = cfg.env.physics_timestep
+    if 1.0 / fps < dt - 1e-12:
+        raise ConfigError(f"video.fps={fps}: more frames per second than physics steps "
+                          f"({1.0 / dt:g} at env.physics_timestep={dt})")
+    w = cfg.video.slow_window
+    if not isinstance(w, ListConfig) or len(w) != 2 or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < math.inf
+            for v in w):
+        raise ConfigError(f"video.slow_window={w}: must be [seconds before, seconds after] the "
+                          "first touchdown, both >= 0")
+    _num(cfg, "video.shadow_size", lo=0, hi=16384, integer=True)
+    _num(cfg, "video.multisamples", lo=0, hi=16, integer=True)
+    _num(cfg, "video.camera.distance", lo=0, lo_open=True)
+    _num(cfg, "video.camera.elevation", lo=-90, hi=90)
+    spacing = _num(cfg, "video.grid.spacing", lo=0, lo_open=True)
+    half = _num(cfg, "video.grid.half_size", lo=0, lo_open=True)
+    if 2 * half / spacing > MAX_GRID_LINES:
+        raise ConfigError(f"video.grid.spacing={spacing}: {2 * half / spacing:.0f} lines across "
+                          f"video.grid.half_size={half}; at most {MAX_GRID_LINES}")
+    _even_px(cfg, "video.gif.width", 16)
+    gif_fps = _num(cfg, "video.gif.fps", lo=0, lo_open=True)
+    if gif_fps > fps:
+        raise ConfigError(f"video.gif.fps={gif_fps}: above video.fps={fps}")
+    _num(cfg, "video.gif.seconds", lo=0, lo_open=True)
+
+
+def validate(cfg, config_name: str | None = None) -> None:
+    """Raise ConfigError on the first problem found; config_name: the config cfg was composed
+    from (its schema; default: evaluate's when cfg has a policy, else training's)."""
+    check_schema(cfg, config_name or ("evaluate" if "policy" in cfg else "config"))
     env, rob, task = cfg.env, cfg.robot, cfg.task
     _num(cfg, "env.slope", lo=-90, hi=90, lo_open=True, hi_open=True)
     _num(cfg, "env.slope_azimuth", lo=-360, hi=360)
@@ -226,8 +272,16 @@ def validate(cfg) -> None:
 
     _num(cfg, "robot.total_mass", lo=0, lo_open=True)
     for k in ("thigh_length", "shank_length", "link_radius", "joint_mass", "thigh_mass",
-              "shank_mass", "foot_mass", "foot_radius"):
+              "shank_mass", "foot_mass", "foot_radius", "foot_thickness"):
         _num(cfg, f"robot.leg.{k}", lo=0, lo_open=True)
+    _num(cfg, "robot.leg.ankle_height", lo=rob.leg.foot_thickness)   # the pad below the tip
+    for k in ("stiffness", "damping"):
+        _num(cfg, f"robot.leg.ankle.{k}", lo=0)
+    _num(cfg, "robot.leg.ankle.range_deg", lo=0, hi=90, lo_open=True)
+    for k in ("motor_damping", "motor_armature", "gear_ratio"):
+        _num(cfg, f"robot.{k}", lo=0, lo_open=k == "gear_ratio")
+    for k in ("thigh_anchor", "shank_anchor"):
+        _num(cfg, f"robot.spring.{k}", lo=0)
     if len(rob.body.size) != 3:
         raise ConfigError(f"robot.body.size={list(rob.body.size)}: must be [length, width, height]")
     for i, s in enumerate(rob.body.size):
@@ -280,6 +334,10 @@ def validate(cfg) -> None:
     if "eval" in cfg:
         _num(cfg, "eval.every", lo=0, integer=True)
         _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)
+        if "video_every" in cfg.eval:
+            _num(cfg, "eval.video_every", lo=0, integer=True)
+    if "video" in cfg:
+        validate_video(cfg)
     if "checkpoint" in cfg and isinstance(cfg.checkpoint, DictConfig):
         _num(cfg, "checkpoint.every", lo=0, integer=True)
 

@@ -15,5 +15,6 @@ task:
 eval:
   every: 2
   episodes: 4
+  video_every: 0
 checkpoint:
   every: 2

@@ -70,6 +70,52 @@ def stats_markdown(stats: list[dict]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def shade_phases(ax, rec: Recording, legend: bool = True):
+    """Each phase of the episode as a coloured band over its control steps."""
+    step = rec.dt * rec.substeps
+    t_ctl = (np.arange(len(rec.info["phase"])) + 1) * step
+    for k in range(len(PHASES)):
+        idx = np.flatnonzero(rec.info["phase"] == k)
+        if len(idx):
+            ax.axvspan(t_ctl[idx[0]] - step, t_ctl[idx[-1]], color=COLORS[k],
+                       label=PHASES[k] if legend else None)
+
+
+def plot_accelerations(rec: Recording, path: Path, limits: dict, title: str = ""):
+    """Body linear and angular acceleration at every physics substep against their limits
+    (limits: quantity -> (limit, abort), conf/task), phases shaded, each foot's touchdowns
+    marked; the abort threshold is drawn only where the curve comes near it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = rec.time
+    starts = contact_intervals(foot_forces(rec), rec.contact_threshold, rec.dt)
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    for ax, (key, label, y) in zip(axes, (("lin_acc", "linear acc |a - g| (m/s^2)", lin_acc(rec)),
+                                          ("ang_acc", "angular acc (rad/s^2)", ang_acc(rec)))):
+        shade_phases(ax, rec, legend=ax is axes[0])
+        limit, abort = limits[key]
+        ax.plot(t, y, lw=0.8, color="k", label="body")
+        ax.axhline(limit, color="tab:red", ls="--", lw=1, label=f"limit {limit:g}")
+        if np.nanmax(y) > 0.5 * abort:
+            ax.axhline(abort, color="tab:red", ls=":", lw=1, label=f"abort {abort:g}")
+        for f, (leg, iv) in enumerate(zip(N.LEGS, starts)):
+            for s0, _ in iv:
+                ax.axvline(s0, color=f"C{f}", lw=0.8, alpha=0.8,
+                           label=f"touchdown {leg}" if ax is axes[0] and s0 == iv[0][0] else None)
+        ax.set_ylabel(label)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def plot(rec: Recording, path: Path, title: str = ""):
     import matplotlib
 
@@ -78,7 +124,6 @@ def plot(rec: Recording, path: Path, title: str = ""):
 
     t_sub = rec.time
     t_ctl = (np.arange(len(rec.info["phase"])) + 1) * rec.dt * rec.substeps
-    ph = rec.info["phase"]
     torque = rec.stack([N.s_torque(j) for j in N.JOINTS])
     series = [
         ("clearance (m)", t_ctl, [rec.info["clearance"]], None),
@@ -90,11 +135,7 @@ def plot(rec: Recording, path: Path, title: str = ""):
     ]
     fig, axes = plt.subplots(len(series), 1, figsize=(10, 13), sharex=True)
     for ax, (label, t, ys, names) in zip(axes, series):
-        for k in range(len(PHASES)):
-            idx = np.flatnonzero(ph == k)
-            if len(idx):
-                ax.axvspan(t_ctl[idx[0]] - rec.dt * rec.substeps, t_ctl[idx[-1]],
-                           color=COLORS[k], label=PHASES[k] if ax is axes[0] else None)
+        shade_phases(ax, rec, legend=ax is axes[0])
         for i, y in enumerate(ys):
             ax.plot(t, y, lw=0.8, label=names[i] if names and i % 3 == 1 else None)
         ax.set_ylabel(label)

@@ -1,8 +1,10 @@
 """Record one episode on the composer (reference) env at physics-substep resolution."""
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
@@ -25,6 +27,10 @@ class Recording:
     gravity: float
     gear_ratio: float
     contact_threshold: float
+    qpos: np.ndarray | None = None            # (T * S, nq), one row per physics substep
+    model: mujoco.MjModel | None = None       # as the episode edited it (terrain, rocks)
+    episode: object | None = None             # the drawn sim.episode.Episode
+    torso: int | None = None                  # the torso's body id in `model`
 
     def sensor(self, name) -> np.ndarray:
         return self.layout.get(self.sensordata, name)
@@ -46,16 +52,22 @@ class Recording:
 
 
 @torch.no_grad()
-def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=None) -> Recording:
-    env = ComposerLandingEnv(cfg, randomization=randomization, seed=seed)
+def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=None,
+                   purpose: str = "train", stream: int = 0) -> Recording:
+    """The episode of stream (seed, purpose, stream) (lunar_exp.seeding): with purpose="eval",
+    episode `stream` of an evaluation with that seed, on the reference stepper."""
+    env = ComposerLandingEnv(cfg, randomization=randomization, seed=seed, purpose=purpose,
+                             first_stream=stream)
     task = env.task
     td = env.reset()
-    rows, infos = [], []
+    model = copy.deepcopy(env.physics.model.ptr)
+    rows, qpos, infos = [], [], []
     limit = max_steps or int(cfg.env.episode_steps)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit):
             td = env.step(policy(td))
             rows.append(task.last_substep_sensors)
+            qpos.append(task.last_substep_qpos)
             infos.append(task.result.info)
             if td["next", "done"].item():
                 break
@@ -65,6 +77,8 @@ def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=Non
                     dt=cfg.env.physics_timestep, substeps=task.logic.substeps,
                     body_mass=body_mass(cfg.robot, task.episode.total_mass),
                     gravity=cfg.env.gravity, gear_ratio=cfg.robot.gear_ratio,
-                    contact_threshold=cfg.task.observation.contact_force_threshold)
+                    contact_threshold=cfg.task.observation.contact_force_threshold,
+                    qpos=np.concatenate(qpos), model=model, episode=task.episode,
+                    torso=task.compiled.index.torso)
     env.close()
     return rec

@@ -79,10 +79,11 @@ class LandingTask(composer.Task):
         self._action = np.asarray(action, dtype=float)[None]
         targets = self.logic.joint_targets(self._action)[0]
         physics.data.ctrl[self.compiled.index.actuators] = E.motor_targets(targets, self.compiled.index)
-        self._substep_sensors = []
+        self._substep_sensors, self._substep_qpos = [], []
 
     def after_substep(self, physics, random_state):
         self._substep_sensors.append(np.array(physics.data.sensordata))
+        self._substep_qpos.append(np.array(physics.data.qpos))
 
     def after_step(self, physics, random_state):
         # A PhysicsError may cut the step short (even before its first substep): the missing
@@ -91,6 +92,10 @@ class LandingTask(composer.Task):
         if self._substep_sensors:
             sd[:len(self._substep_sensors)] = self._substep_sensors
         self.last_substep_sensors = sd          # (substeps, nsensordata), for analysis
+        qpos = np.full((self.compiled.substeps, physics.model.nq), np.nan)
+        if self._substep_qpos:
+            qpos[:len(self._substep_qpos)] = self._substep_qpos
+        self.last_substep_qpos = qpos           # (substeps, nq), for videos
         self.result = self.logic.step(self._action, sd[None])
         self._version += 1
 

@@ -128,6 +128,11 @@ class ComposerLandingEnv(LandingEnvBase):
         """The composer task of env 0 (analysis reads its episode and substep sensors)."""
         return self.tasks[0]
 
+    @property
+    def physics(self):
+        """The physics of env 0 (a video renders its model, as this episode edited it)."""
+        return self._envs[0].physics
+
     def _set_seed(self, seed: int | None):
         super()._set_seed(seed)
         if self._envs is not None:

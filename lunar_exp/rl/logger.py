@@ -32,12 +32,19 @@ class RunLogger:
                 + list(w.tags),
                 config=OmegaConf.to_container(cfg, resolve=True), reinit="finish_previous")
 
-    def log(self, row: dict, step: int):
+    def log(self, row: dict, step: int, videos: dict | None = None):
+        """videos: key -> MP4 path; metrics.jsonl records the path relative to the run dir,
+        wandb the video itself."""
         row = jsonio.finite_or_none({"frames": step, **row})
-        self._file.write(jsonio.dumps(row) + "\n")
+        videos = videos or {}
+        local = {k: str(Path(p).relative_to(self.run_dir)) for k, p in videos.items()}
+        self._file.write(jsonio.dumps({**row, **local}) + "\n")
         self._file.flush()
         if self._wandb is not None:
-            self._wandb.log(row, step=step)
+            import wandb
+
+            self._wandb.log({**row, **{k: wandb.Video(str(p), format="mp4")
+                                       for k, p in videos.items()}}, step=step)
 
     def summary(self, values: dict):
         if self._wandb is not None:

@@ -22,6 +22,7 @@ from lunar_exp.rl.models import obs_size
 from lunar_exp.rl.policies import evaluate_policy
 from lunar_exp.rundir import clean_partial
 from lunar_exp.task.metrics import summarize
+from lunar_exp.video.training import EvalVideos
 
 
 def resolve_device(name: str) -> torch.device:
@@ -104,6 +105,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     # Every evaluation of every run with the same eval.seed scores the same episodes.
     eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.eval.seed, randomization=eval_rand,
                         purpose="eval")
+    videos = EvalVideos(cfg, run_dir, eval_rand)
     algorithm = make_algorithm(algo_cfg, obs_size(env.observation_spec), device)
     frames, iteration, best = 0, 0, -math.inf
     if start is not None:
@@ -152,6 +154,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             row["train/recent_return"] = float(np.mean([e["return"] for e in recent])) if recent else None
             row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
             last = frames >= int(algo_cfg.total_frames) or stop.requested is not None
+            video = None
             if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
                 eval_env.set_seed(cfg.eval.seed)   # every evaluation scores the same episodes
                 ev = summarize(evaluate_policy(eval_env, algorithm.evaluation_policy(),
@@ -160,7 +163,9 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                 if ev["return"] > best:
                     best = ev["return"]
                     save("best.pt", ev["return"])
-            logger.log(row, step=frames)
+                video = videos.after_evaluation(algorithm.evaluation_policy(), iteration,
+                                                frames, last)
+            logger.log(row, step=frames, videos={"eval/video": video} if video else None)
             bar.update(data.numel())
             bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
             if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:
