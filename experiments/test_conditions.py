@@ -1,44 +1,87 @@
-"""Reproduces the paper's hardware-test tables (section 8.1-8.3) in simulation: per leg the
-maximum motor speed and joint torque, the touchdowns of each foot, the peak foot force and
-moment, the attitude at touchdown / maximum deflection / completion, and the simulation
-against the paper's measurement. One episode per test condition and policy.
+"""The paper's hardware test conditions (section 8.1-8.3) in simulation, compared as the paper
+compares them: per joint the motor speed and torque of leg M01-1 and the maximum over legs,
+measured vs simulated with the deviation in %; the hip/knee ratios; the touchdowns of each
+foot beside the hardware's; the peak wrench at each leg's six-axis sensor; the attitude.
 
-Run: python experiments/test_conditions.py [--checkpoint PATH]
-Writes experiments/results/test_conditions.md.
+One deterministic episode per condition: randomization=none (the nominal soil, inertia and
+touchdown gap of conf/env and conf/robot, the values identified on TC1) with the condition's
+mass, velocities and slope. TC1 is the identification condition (experiments/identify_tc1.py);
+TC2 and TC3 are held out.
+
+Run: python experiments/test_conditions.py --policy nominal --out experiments/results
+     python experiments/test_conditions.py --policy checkpoint --checkpoint PATH --out DIR
+Writes DIR/test_conditions.md and DIR/test_conditions.json; the JSON's "deviation_pct" maps
+tc1|tc2|tc3 -> hip_roll|hip_pitch|knee_pitch -> speed|torque -> {"leg1": %, "max": %}.
 """
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from common import RESULTS, policies
+import numpy as np
 
+from lunar_exp import jsonio
+from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
-from lunar_exp.analysis.tables import tables_markdown
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
 
 SCENARIOS = ("tc1", "tc2", "tc3")
+ROLE = {"tc1": "identification", "tc2": "held out", "tc3": "held out"}
+
+
+def load(policy: str, checkpoint: str | None):
+    from lunar_exp.evaluate import load_policy
+
+    over = ["policy=nominal"] if policy == "nominal" else ["policy=checkpoint",
+                                                          f"checkpoint={checkpoint}"]
+    return load_policy(compose(over, config_name="evaluate"))[0]
+
+
+def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
+    parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
+             "One deterministic episode per condition (randomization=none with the condition's "
+             "mass, velocities and slope; seed %d). Legs 1-4 of the paper are our fl, fr, rl, rr. "
+             "TC1 identified the unknowns (experiments/identify_tc1.py); TC2 and TC3 are held "
+             "out. The leg sensor sits at the leg's mount on the body, as the paper's evidently "
+             "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
+             "the paper's attitude is the rig's absolute orientation, ours is relative to the "
+             "world.\n" % seed]
+    out = {"policy": policy_name, "deviation_pct": {}, "conditions": {}}
+    for sc in SCENARIOS:
+        cfg = compose([f"scenario={sc}", "randomization=none"])
+        rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed)
+        parts.append(f"*{sc}: {ROLE[sc]}*\n")
+        parts.append(T.tables_markdown(rec, sc, policy_name))
+        cmp = T.comparison(rec, sc)
+        out["deviation_pct"][sc] = cmp["deviation_pct"]
+        hw = T.measured(sc)
+        out["conditions"][sc] = {
+            "role": ROLE[sc], "measured": cmp["measured"], "simulated": cmp["simulated"],
+            "hip_knee_ratios": T.hip_knee_ratios(rec, sc),
+            "touchdowns_ms": {"simulated": T.touchdowns_ms(rec), "measured": hw["touchdowns_ms"]},
+            "leg_wrench_peaks": {"simulated": T.leg_wrench_peaks(rec).round(3).tolist(),
+                                 "measured": hw["foot_wrench"]},
+            "attitude_deg": {k: np.round(v, 3).tolist() for k, v in T.attitude(rec).items()},
+        }
+    return "\n".join(parts), out
 
 
 def main():
-    p = argparse.ArgumentParser()
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", choices=("nominal", "checkpoint"), default="nominal")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     args = p.parse_args()
-    parts = ["# Test-condition tables (paper 8.1-8.3), simulated\n",
-             "One deterministic episode per condition (seed %d); soil, inertia and touchdown gap "
-             "drawn from conf/randomization as in training. Legs 1-4 of the paper are mapped to "
-             "fl, fr, rl, rr. Our foot force/moment sensor sits at the foot pad's centre, the "
-             "paper's at the leg, so moments are not comparable in size; the paper's attitude "
-             "is the rig's absolute orientation, ours is relative to the world.\n" % args.seed]
-    for name, policy in policies(args.checkpoint).items():
-        for sc in SCENARIOS:
-            cfg = compose([f"scenario={sc}"])
-            rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=args.seed)
-            parts.append(tables_markdown(rec, sc, name))
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "test_conditions.md").write_text("\n".join(parts))
-    print("\n".join(parts))
+    if args.policy == "checkpoint" and not args.checkpoint:
+        p.error("--policy checkpoint needs --checkpoint PATH")
+    md, data = run(args.policy, load(args.policy, args.checkpoint), args.seed)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "test_conditions.md").write_text(md)
+    (out / "test_conditions.json").write_text(jsonio.dumps(data, indent=1) + "\n")
+    print(md)
 
 
 if __name__ == "__main__":

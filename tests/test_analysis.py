@@ -51,7 +51,7 @@ def synthetic():
     sd[7, layout.slices[N.s_torque("rr_knee_pitch")]] = -120.0
     sd[4:9, layout.slices[N.s_foot_touch("fr")]] = 200.0
     sd[20:, layout.slices[N.s_foot_touch("fr")]] = 150.0
-    sd[6, layout.slices[N.s_foot_force("rl")]] = [10.0, -300.0, 40.0]
+    sd[6, layout.slices[N.s_leg_force("rl")]] = [10.0, -300.0, 40.0]   # body on leg (MuJoCo)
     info = {"phase": np.array([0, 1, 2]), "compression": np.array([0.0, 0.05, 0.06]),
             "clearance": np.zeros(3), "v_n": np.zeros(3), "contact_count": np.zeros(3)}
     return Recording(layout=layout, sensordata=sd, info=info, dt=0.002, substeps=S,
@@ -71,13 +71,17 @@ def test_motor_speed_maps_the_pfbm_knee(synthetic):
 def test_touchdowns_wrench_and_attitude(synthetic):
     td = T.touchdowns_ms(synthetic)
     assert td == [[], [10.0, "rest"], [], []]
-    w = T.foot_wrench_peaks(synthetic)
-    np.testing.assert_allclose(w[2, :3], [10.0, -300.0, 40.0])  # signed value of largest size
+    w = T.leg_wrench_peaks(synthetic)
+    # the leg's wrench on the body: MuJoCo's reading negated, signed value of largest size
+    np.testing.assert_allclose(w[2, :3], [-10.0, 300.0, -40.0])
     att = T.attitude(synthetic)
     np.testing.assert_allclose(att["max_deviation"], 0.0)
     md = T.tables_markdown(synthetic, "tc1", "synthetic")
-    assert "| hip pitch | motor speed (rpm) | 1175.00 |" not in md      # tc1's measured max is 911
-    assert "| hip pitch | motor speed (rpm) | 911.00 | 954.93 | +43.93 |" in md
+    # fl's hip pitch motor ran at 954.93 rpm: tc1 leg 1 measured 911, max 911 (+4.8 %)
+    assert "| hip pitch | motor speed (rpm) | 911.00 | 954.93 | +4.8 | 911.00 | 954.93 | +4.8 |" in md
+    cmp = T.comparison(synthetic, "tc1")
+    assert cmp["deviation_pct"]["knee_pitch"]["torque"]["leg1"] == -100.0   # fl knee read 0
+    assert cmp["deviation_pct"]["knee_pitch"]["torque"]["max"] == pytest.approx(100 * (120 / 35.87 - 1))
 
 
 def test_phase_stats_on_synthetic(synthetic):
@@ -95,7 +99,9 @@ def test_tables_on_a_recorded_short_episode():
     assert rpm.shape == tq.shape == (4, 3) and (rpm[:, 1] > 0).all()
     assert (tq <= cfg.robot.pd.torque_limit + 1e-9).all()
     assert all(len(t) >= 1 for t in T.touchdowns_ms(rec))       # every foot touched down
-    assert T.foot_wrench_peaks(rec).shape == (4, 6)
+    peaks = T.leg_wrench_peaks(rec)
+    # a landed leg pushes the body up (FZ > 0) with its foot outboard of the mount (MY < 0)
+    assert (peaks[:, 2] > 0).all() and (peaks[:, 4] < 0).all()
 
 
 def test_report_on_two_tiny_runs(tmp_path):

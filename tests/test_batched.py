@@ -22,13 +22,13 @@ def test_batched_matches_composer_step_for_step(cfg):
     for t in range(n):
         tr = ref.step(tr.set("action", actions[t]))
         tb = bat.step(tb.set("action", actions[t].clone()))
-        # Only the solver warm start differs (mujoco.rollout restarts it each call).
+        # Both steppers start each control step's solver cold: the same arithmetic, exactly.
         for k in KEYS:
-            torch.testing.assert_close(tb["next", k], tr["next", k], rtol=1e-3, atol=2e-3,
+            torch.testing.assert_close(tb["next", k], tr["next", k], rtol=0, atol=0,
                                        msg=f"step {t}, {k}")
         torch.testing.assert_close(tb["next", "reward_terms"], tr["next", "reward_terms"],
-                                   rtol=1e-3, atol=1e-4, msg=f"step {t}, reward terms")
-        torch.testing.assert_close(tb["next", "reward"], tr["next", "reward"], rtol=1e-3, atol=1e-4)
+                                   rtol=0, atol=0, msg=f"step {t}, reward terms")
+        torch.testing.assert_close(tb["next", "reward"], tr["next", "reward"], rtol=0, atol=0)
         for flag in ("done", "terminated", "truncated"):
             assert torch.equal(tb["next", flag], tr["next", flag])
         assert torch.equal(bat.diagnostic(tb["next", "diagnostics"], "cause"),

@@ -23,18 +23,101 @@ def test_the_pyramidal_cone_would_couple_stiffness_to_friction():
     assert standing_stiffness(cfg, 45.0, 1500.0) == pytest.approx(1.0, abs=0.05)
 
 
-def _slip_last_half_mm(cfg):
+def _settling(cfg):
+    """8 s landing of the nominal posture on 8 deg at friction angle 30 deg (the soil table's low
+    end): -> (slip per foot over the last 4 s in mm, max base speed from 6 s in mm/s)."""
     r = landing(cfg, friction_angle=30.0, vertical_velocity=0.5)
-    n = len(r["slip_speed"])
-    return 1000 * (r["slip_speed"][n // 2:] * r["dt"]).sum(0)
+    dt, n = r["dt"], len(r["slip_speed"])
+    return 1000 * (r["slip_speed"][n // 2:] * dt).sum(0), 1000 * r["base_speed"][int(6 / dt):].max()
 
 
-def test_no_creep_on_the_steepest_slope_at_the_lowest_friction():
-    # 8 s landing of the nominal posture on 8 deg, friction angle 30 deg (the table's low end):
-    # slip at each foot's contact over the last 4 s.
-    cfg = compose(["randomization=none", "env.slope=8", "env.protrusions.count=0"])
-    assert (_slip_last_half_mm(cfg) < 1.0).all()
-    # without the noslip pass the feet slide centimetres down the slope
-    creep = _slip_last_half_mm(compose(["randomization=none", "env.slope=8",
-                                        "env.protrusions.count=0", "env.solver.noslip_iterations=0"]))
-    assert creep.max() > 10.0
+SLOPE = ["randomization=none", "env.slope=8", "env.protrusions.count=0"]
+
+
+def test_the_nominal_stance_lands_and_comes_to_rest_without_creeping():
+    slip, speed = _settling(compose(SLOPE))
+    assert (slip < 1.0).all()
+    assert speed < 5.0
+
+
+def test_without_noslip_the_feet_creep_down_the_slope():
+    slip, _ = _settling(compose(SLOPE + ["env.solver.noslip_iterations=0"]))
+    assert slip.max() > 5.0
+
+
+def test_leg_sensor_reads_the_legs_wrench_on_the_body_compression_positive():
+    """Standing at rest, each leg's wrench on the body (its six-axis sensor, negated MuJoCo
+    reading) equals the ground's force on its foot plus the leg's weight, moments about the
+    mount, in the mount's frame: FZ > 0 under load (and MY = -FZ x the foot's outboard distance,
+    as the paper's negative MY of every leg shows)."""
+    import copy
+
+    import mujoco
+
+    from lunar_exp.analysis.stance import _episode
+    from lunar_exp.analysis.tables import leg_wrench
+    from lunar_exp.config import plain
+    from lunar_exp.sim import episode as E
+    from lunar_exp.sim import names as N
+    from lunar_exp.sim.model import build_model
+
+    cfg = compose(FLAT)
+    c = build_model(cfg)
+    m, rob = copy.deepcopy(c.model), plain(cfg.robot)
+    d = mujoco.MjData(m)
+    ep = _episode(cfg, len(c.index.rocks), vertical_velocity=0.0, slope=0.0)
+    E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
+    E.place_robot(m, d, c.index, ep, rob)
+    for _ in range(2000):
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    mujoco.mj_rnePostConstraint(m, d)
+    from lunar_exp.analysis.record import Recording
+
+    rec = Recording(layout=c.layout, sensordata=d.sensordata[None].copy(), info={}, dt=0.002,
+                    substeps=1, body_mass=0.0, gravity=1.62, gear_ratio=1.0, contact_threshold=1.0)
+    sensed = leg_wrench(rec)[0]                                   # (4, 6)
+    f6 = np.zeros(6)
+    for j, leg in enumerate(N.LEGS):
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, c.index.prefix + N.leg_ft_site(leg))
+        p0, rot = d.site_xpos[site], d.site_xmat[site].reshape(3, 3)
+        hip = m.site_bodyid[site]
+        force = m.body_subtreemass[hip] * m.opt.gravity
+        moment = np.cross(d.subtree_com[hip] - p0, force)
+        for k in range(d.ncon):
+            g1, g2 = d.contact.geom1[k], d.contact.geom2[k]
+            if c.index.feet[j] not in (g1, g2):
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            f = d.contact.frame[k].reshape(3, 3).T @ f6[:3]     # on geom2, world frame
+            f = f if g2 == c.index.feet[j] else -f
+            force, moment = force + f, moment + np.cross(d.contact.pos[k] - p0, f)
+        expect = np.concatenate([rot.T @ force, rot.T @ moment])
+        np.testing.assert_allclose(sensed[j], expect, atol=0.5)
+        assert sensed[j, 2] > 50.0                                 # compression reads +FZ
+
+
+def test_the_landing_speed_is_the_touchdown_speed():
+    """The paper's landing velocities are at touchdown: the release speed and gap make the
+    free fall end at exactly the episode's vertical speed (0.3 m/s: from a lowered gap)."""
+    import copy
+
+    import mujoco
+
+    from lunar_exp.analysis.stance import _episode
+    from lunar_exp.config import plain
+    from lunar_exp.sim import episode as E
+    from lunar_exp.sim.model import build_model
+
+    for v, slope in ((0.3, 0.0), (0.8, 8.0)):
+        cfg = compose(["randomization=none", "env.protrusions.count=0"])
+        c = build_model(cfg)
+        m, rob = copy.deepcopy(c.model), plain(cfg.robot)
+        d = mujoco.MjData(m)
+        ep = _episode(cfg, len(c.index.rocks), vertical_velocity=v, slope=slope, initial_gap=0.06)
+        E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
+        E.place_robot(m, d, c.index, ep, rob)
+        while d.ncon == 0:
+            vz = -d.qvel[c.index.free_dof + 2]
+            mujoco.mj_step(m, d)
+        assert vz == pytest.approx(v, rel=0.01)

@@ -13,14 +13,26 @@ leg:
   thigh_mass: 2.1            # kg (Table 1)
   shank_mass: 1.2            # kg (Table 1)
   foot_mass: 0.6             # kg (Table 1)
-  foot_radius: 0.1           # m, foot pad sphere; pad area pi r^2 maps soil pressure to force
+  # Flat circular foot pad, fixed to the shank with its sole parallel to the body's bottom
+  # (docs/formulation.md, "Feet"). Not in the paper: radius sets the area pi r^2 that maps soil
+  # pressure to force; ankle_height keeps the leg's reach of the earlier 0.1 m sphere foot.
+  foot_radius: 0.1           # m
+  foot_thickness: 0.03       # m
+  ankle_height: 0.1          # m, shank tip to sole along the pad's axis
+  ankle:                     # passive pitch + roll ankle at the shank tip: the pad conforms to
+    stiffness: 20.0          # the ground, and its moments are these (N m/rad, N m s/rad)
+    damping: 2.0
+    range_deg: 30.0          # +- about each axis
   hip_inset: 0.0             # m, hip axes sit at the body's bottom corners
 joint_range_deg:             # Table 1
   hip_roll: [-90.0, 90.0]
   hip_pitch: [-90.0, 30.0]
   knee_pitch: [-180.0, 70.0]
-joint_damping: 0.5           # N m s/rad, passive joint friction (not in the paper; small)
-joint_armature: 0.05         # kg m^2, reflected rotor inertia (not in the paper; stabilizes PD)
+# Drive train, on the three motor coordinates (hip roll, hip pitch, and the knee motor's
+# shank-to-hip-link angle): gearbox viscous friction and reflected rotor inertia, both at the
+# joint side. Not in the paper.
+motor_damping: 0.5           # N m s/rad
+motor_armature: 0.05         # kg m^2
 spring:                      # knee tension spring of the PFBM (Table 1)
   stiffness: 6000.0          # N/m
   free_length: 0.21          # m; tension-only: no force at or below this length

@@ -48,7 +48,8 @@ def standing_stiffness(cfg, friction_angle: float, stiffness_modulus: float,
 
 def landing(cfg, seconds: float = 8.0, **episode) -> dict:
     """Land the nominal posture (zero residual) on the configured slope; per control step:
-    base speed (m/s) and each foot's slip speed at its contact (m/s, 0 in the air)."""
+    base speed (m/s) and each foot's slip speed (m/s, 0 in the air; a pad touching at several
+    points: the fastest of them)."""
     c = build_model(cfg)
     m = copy.deepcopy(c.model)
     d = mujoco.MjData(m)
@@ -74,7 +75,7 @@ def landing(cfg, seconds: float = 8.0, **episode) -> dict:
                     mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, foot_body[j], vel, 0)
                     lever = d.contact.pos[k] - d.xpos[foot_body[j]]
                     v = vel[3:] + np.cross(vel[:3], lever)
-                    s[j] = np.linalg.norm(v - (v @ normal) * normal)
+                    s[j] = max(s[j], np.linalg.norm(v - (v @ normal) * normal))
         slip.append(s)
         base.append(np.linalg.norm(d.qvel[c.index.free_dof:c.index.free_dof + 3]))
     return {"dt": cfg.env.control_timestep, "base_speed": np.array(base), "slip_speed": np.array(slip)}

@@ -48,12 +48,59 @@ def touchdowns_ms(rec: Recording) -> list[list]:
     return out
 
 
-def foot_wrench_peaks(rec: Recording) -> np.ndarray:
-    """(4, 6) signed value of largest magnitude of FX..MZ in each foot's frame."""
-    w = np.concatenate([rec.stack([N.s_foot_force(l) for l in N.LEGS]),
-                        rec.stack([N.s_foot_torque(l) for l in N.LEGS])], -1)   # (T, 4, 6)
+def leg_wrench(rec: Recording) -> np.ndarray:
+    """(T, 4, 6) FX FY FZ MX MY MZ of each leg's six-axis sensor at its mount on the body, in
+    the mount's frame (names.leg_ft_site): the wrench the leg puts on the body, so a leg under
+    load reads FZ > 0 and, with its foot outboard (+x), MY = -FZ x lever < 0, as the paper's
+    sensor does. MuJoCo reads the body's wrench on the leg: the negative of this."""
+    return -np.concatenate([rec.stack([N.s_leg_force(l) for l in N.LEGS]),
+                            rec.stack([N.s_leg_torque(l) for l in N.LEGS])], -1)
+
+
+def leg_wrench_peaks(rec: Recording) -> np.ndarray:
+    """(4, 6) signed value of largest magnitude of FX..MZ per leg, as the paper's tables give."""
+    w = leg_wrench(rec)
     idx = np.abs(w).argmax(0)
     return np.take_along_axis(w, idx[None], 0)[0]
+
+
+JOINT_KEYS = ("hip_roll", "hip_pitch", "knee_pitch")
+
+
+def comparison(rec: Recording, scenario: str) -> dict | None:
+    """The paper's comparison for one test condition: per joint, motor speed and torque of leg
+    M01-1 (our fl) and the maximum over legs, measured, simulated and deviation in % of the
+    measurement; None for a scenario without hardware data."""
+    paper = measured(scenario)
+    if not paper:
+        return None
+    sim = {"speed": motor_speed_rpm(rec), "torque": joint_torque(rec)}
+    hw = {"speed": np.array(paper["motor_speed_rpm"], float),
+          "torque": np.array(paper["joint_torque_nm"], float)}
+    out = {"measured": {}, "simulated": {}, "deviation_pct": {}}
+    for j, joint in enumerate(JOINT_KEYS):
+        for part in ("measured", "simulated", "deviation_pct"):
+            out[part][joint] = {}
+        for q in ("speed", "torque"):
+            m = {"leg1": float(hw[q][0, j]), "max": float(hw[q][:, j].max())}
+            s = {"leg1": float(sim[q][0, j]), "max": float(sim[q][:, j].max())}
+            out["measured"][joint][q] = m
+            out["simulated"][joint][q] = s
+            out["deviation_pct"][joint][q] = {k: 100.0 * (s[k] / m[k] - 1.0) for k in m}
+    return out
+
+
+def hip_knee_ratios(rec: Recording, scenario: str) -> dict:
+    """Hip-pitch over knee-pitch maxima (over legs) of torque and motor speed, sim and
+    hardware: the leg's geometry under load, independent of scale and gear ratio."""
+    ms, tq = motor_speed_rpm(rec).max(0), joint_torque(rec).max(0)
+    out = {"simulated": {"torque": float(tq[1] / tq[2]), "speed": float(ms[1] / ms[2])}}
+    paper = measured(scenario)
+    if paper:
+        hs = np.array(paper["motor_speed_rpm"], float).max(0)
+        ht = np.array(paper["joint_torque_nm"], float).max(0)
+        out["measured"] = {"torque": float(ht[1] / ht[2]), "speed": float(hs[1] / hs[2])}
+    return out
 
 
 def attitude(rec: Recording) -> dict:
@@ -72,8 +119,12 @@ def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
+def _durations(t) -> str:
+    return ", ".join(str(x) for x in t) or "-"
+
+
 def tables_markdown(rec: Recording, scenario: str, policy: str) -> str:
-    ms, tq, wr, att = motor_speed_rpm(rec), joint_torque(rec), foot_wrench_peaks(rec), attitude(rec)
+    ms, tq, wr, att = motor_speed_rpm(rec), joint_torque(rec), leg_wrench_peaks(rec), attitude(rec)
     tds = touchdowns_ms(rec)
     paper = measured(scenario)
     out = [f"### {scenario}: {policy}", "",
@@ -83,31 +134,45 @@ def tables_markdown(rec: Recording, scenario: str, policy: str) -> str:
     for i, leg in enumerate(N.LEGS):
         out.append(_row([leg, *(f"{v:.0f}" for v in ms[i]), *(f"{v:.2f}" for v in tq[i])]))
     out.append(_row(["max", *(f"**{v:.0f}**" for v in ms.max(0)), *(f"**{v:.2f}**" for v in tq.max(0))]))
+    hw_td = paper["touchdowns_ms"] if paper else [[]] * 4
     out += ["", "Touchdowns per foot (duration of each, ms; rest = in contact to the end)", "",
-            _row(["leg", "count", "durations"]), _row(["---"] * 3)]
-    for leg, t in zip(N.LEGS, tds):
-        out.append(_row([leg, len(t), ", ".join(map(str, t)) or "-"]))
-    out += ["", "Peak foot force and moment in the foot frame (N, N m)", "",
-            _row(["leg", *WRENCH]), _row(["---"] * 7)]
+            _row(["leg", "count", "durations", "hardware count", "hardware durations"]),
+            _row(["---"] * 5)]
+    for leg, t, h in zip(N.LEGS, tds, hw_td):
+        out.append(_row([leg, len(t), _durations(t), len(h) if paper else "-", _durations(h)]))
+    out += ["", "Peak leg wrench at the leg's six-axis sensor (its mount on the body, mount frame; "
+            "compression FZ > 0; N, N m)", "", _row(["leg", *WRENCH]), _row(["---"] * 7)]
     for leg, w in zip(N.LEGS, wr):
         out.append(_row([leg, *(f"{v:.2f}" for v in w)]))
     out.append(_row(["max abs", *(f"**{v:.2f}**" for v in np.abs(wr).max(0))]))
     out += ["", "Attitude (deg)", "", _row(["", "pitch", "roll", "yaw"]), _row(["---"] * 4)]
     for k in ("first_touchdown", "max_deflection", "completion", "max_deviation"):
         out.append(_row([k.replace("_", " "), *(f"{v:.2f}" for v in att[k])]))
-    if paper:
-        out += ["", "Simulation against the paper's hardware measurement (maxima over legs)", "",
-                _row(["joint", "quantity", "measured", "this sim", "deviation"]), _row(["---"] * 5)]
-        meas_speed = np.array(paper["motor_speed_rpm"]).max(0)
-        meas_tq = np.array(paper["joint_torque_nm"]).max(0)
-        for j, name in enumerate(("hip roll", "hip pitch", "knee pitch")):
-            for q, m, s in (("motor speed (rpm)", meas_speed[j], ms.max(0)[j]),
-                            ("joint torque (N m)", meas_tq[j], tq.max(0)[j])):
-                out.append(_row([name, q, f"{m:.2f}", f"{s:.2f}", f"{s - m:+.2f}"]))
+    cmp = comparison(rec, scenario)
+    if cmp:
+        out += ["", "Simulation against the paper's hardware measurement: leg M01-1 (fl) and the "
+                "maximum over legs; deviation in % of the measurement", "",
+                _row(["joint", "quantity", "leg1 measured", "leg1 sim", "leg1 dev %",
+                      "max measured", "max sim", "max dev %"]), _row(["---"] * 8)]
+        for joint in JOINT_KEYS:
+            for q, unit in (("speed", "motor speed (rpm)"), ("torque", "joint torque (N m)")):
+                m, sv, d = (cmp[k][joint][q] for k in ("measured", "simulated", "deviation_pct"))
+                out.append(_row([joint.replace("_", " "), unit,
+                                 f"{m['leg1']:.2f}", f"{sv['leg1']:.2f}", f"{d['leg1']:+.1f}",
+                                 f"{m['max']:.2f}", f"{sv['max']:.2f}", f"{d['max']:+.1f}"]))
+        r = hip_knee_ratios(rec, scenario)
+        out += ["", _row(["hip / knee ratio (maxima over legs)", "measured", "this sim"]),
+                _row(["---"] * 3)]
+        for q in ("torque", "speed"):
+            out.append(_row([q, f"{r['measured'][q]:.2f}", f"{r['simulated'][q]:.2f}"]))
+        out += ["", _row(["leg sensor", "measured max abs", "this sim", "deviation"]),
+                _row(["---"] * 4)]
         mw = np.abs(np.array(paper["foot_wrench"])).max(0)
-        for c, m, s in zip(WRENCH, mw, np.abs(wr).max(0)):
-            out.append(_row(["foot", f"max abs {c}", f"{m:.2f}", f"{s:.2f}", f"{s - m:+.2f}"]))
+        for c, m, sv in zip(WRENCH, mw, np.abs(wr).max(0)):
+            out.append(_row([c, f"{m:.2f}", f"{sv:.2f}", f"{sv - m:+.2f}"]))
         dev = paper["attitude_deg"]["max_deviation"]
-        for c, m, s in zip(("pitch", "roll", "yaw"), dev, att["max_deviation"]):
-            out.append(_row(["body", f"max {c} deviation (deg)", f"{m:.2f}", f"{s:.2f}", f"{s - m:+.2f}"]))
+        out += ["", _row(["attitude", "measured max deviation (deg)", "this sim", "deviation"]),
+                _row(["---"] * 4)]
+        for c, m, sv in zip(("pitch", "roll", "yaw"), dev, att["max_deviation"]):
+            out.append(_row([c, f"{m:.2f}", f"{sv:.2f}", f"{sv - m:+.2f}"]))
     return "\n".join(out) + "\n"

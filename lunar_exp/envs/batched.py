@@ -44,6 +44,7 @@ class BatchedLandingEnv(LandingEnvBase):
         self.nstate = mujoco.mj_stateSize(self.models[0], _STATE)
         self.state = np.zeros((num_envs, self.nstate))
         self.ctrl = np.zeros((num_envs, 1, self.models[0].nu))
+        self._cold = np.zeros((num_envs, self.models[0].nv))   # solver warm start per step
         self._out_state = np.zeros((num_envs, self.substeps, self.nstate))
         self._out_sens = np.zeros((num_envs, self.substeps, self.models[0].nsensordata))
         self.logic = LandingLogic(cfg, self.layout, batch=num_envs)
@@ -97,8 +98,12 @@ class BatchedLandingEnv(LandingEnvBase):
         self.ctrl[:, 0, self.index.actuators] = E.motor_targets(targets, self.index)
         control = np.repeat(self.ctrl, self.substeps, axis=1)   # targets held for the step
         state, sens = self._out_state, self._out_sens
+        # Every control step starts the solver cold (zero warm start), as the composer task
+        # does: otherwise a thread's MjData would carry the warm start of whichever env it ran
+        # last, and the two steppers would part ways in multi-point pad contacts.
         self._runner.rollout(self.models, self.datas, self.state, control, nstep=self.substeps,
-                             skip_checks=True, state=state, sensordata=sens)
+                             initial_warmstart=self._cold, skip_checks=True, state=state,
+                             sensordata=sens)
         # MuJoCo resets a diverged MjData to qpos0 and carries on: time jumping back is the
         # tell-tale. Report such envs to the MDP as non-finite readings (cause "physics").
         elapsed = state[:, -1, 0] - self.state[:, 0]

@@ -79,6 +79,7 @@ class LandingTask(composer.Task):
         self._action = np.asarray(action, dtype=float)[None]
         targets = self.logic.joint_targets(self._action)[0]
         physics.data.ctrl[self.compiled.index.actuators] = E.motor_targets(targets, self.compiled.index)
+        physics.data.qacc_warmstart[:] = 0.0   # a cold solver start, as the batched stepper's
         self._substep_sensors, self._substep_qpos = [], []
 
     def after_substep(self, physics, random_state):

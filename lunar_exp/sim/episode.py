@@ -146,10 +146,46 @@ def _rot_about(axis_xy_deg: float, angle_deg: float) -> np.ndarray:
     return m.reshape(3, 3)
 
 
+def release(ep: Episode, gravity: float) -> tuple[float, float]:
+    """(gap, downward speed) at release such that the body reaches the terrain at the episode's
+    vertical landing speed: the paper's landing velocities are touchdown velocities. Falling
+    the gap (gap / cos(slope) vertically) adds v^2 = 2 g h, so the speed at release is
+    sqrt(v^2 - 2 g h); a gap higher than a release from rest allows is lowered to that height
+    (0.028 m at 0.3 m/s), so that the touchdown speed is exact."""
+    cos = math.cos(math.radians(ep.slope))
+    gap = min(ep.initial_gap, ep.vertical_velocity**2 * cos / (2.0 * gravity))
+    return gap, math.sqrt(max(ep.vertical_velocity**2 - 2.0 * gravity * gap / cos, 0.0))
+
+
+FLIGHT_SETTLE_S = 0.4   # s: the legs' PD, spring and ankles settle in well under this
+
+
+def flight_posture(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex,
+                   q_nominal: np.ndarray) -> np.ndarray:
+    """qpos of the legs as they hang in free fall with the PD holding the nominal targets: the
+    knee spring and the ankles pull them off the nominal angles, so the robot is placed in
+    this posture (else the feet would drop some centimetres during the fall and touch down
+    early and slowly). In free fall gravity acts on nothing relative to the body, so this is
+    the posture at rest without gravity or contact. Leaves `data` to be reset."""
+    gravity, flags = model.opt.gravity.copy(), model.opt.disableflags
+    model.opt.gravity[:] = 0.0
+    model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_CONTACT
+    try:
+        mujoco.mj_resetData(model, data)
+        data.qpos[idx.joint_qpos] = q_nominal
+        data.ctrl[idx.actuators] = motor_targets(q_nominal, idx)
+        for _ in range(int(FLIGHT_SETTLE_S / model.opt.timestep)):
+            mujoco.mj_step(model, data)
+        return data.qpos.copy()
+    finally:
+        model.opt.gravity[:] = gravity
+        model.opt.disableflags = flags
+
+
 def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep: Episode,
                 robot_cfg) -> None:
-    """Contact-consistent initial state: nominal posture, body parallel to the slope (plus the
-    jitter), lowest foot `initial_gap` above the local terrain (protrusions included), the
+    """Contact-consistent initial state: the legs as the PD holds the nominal targets in free
+    fall (flight_posture), body parallel to the slope (plus the jitter), lowest foot `initial_gap` above the local terrain (protrusions included), the
     episode's landing velocity, nothing interpenetrating. Ends with mj_forward."""
     mujoco.mj_resetData(model, data)
     tilt = ep.tilt
@@ -158,25 +194,36 @@ def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep:
     mujoco.mju_mat2Quat(quat, rot.ravel())
     q_nom = R.nominal_posture(robot_cfg)
     f = idx.free_qpos
+    legs = flight_posture(model, data, idx, q_nom)
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = legs
     data.qpos[f:f + 3] = tilt @ np.array([0.0, 0.0, 2.0])
     data.qpos[f + 3:f + 7] = quat
-    data.qpos[idx.joint_qpos] = q_nom
-    r_foot = robot_cfg.leg.foot_radius
+    r_pad = robot_cfg.leg.foot_radius
+    target_gap, speed = release(ep, -model.opt.gravity[2])
     for _ in range(3):  # one pass is exact on a plane; repeat in case a rock lies under a foot
         mujoco.mj_kinematics(model, data)
-        feet_slope = data.site_xpos[idx.foot_sites] @ tilt  # world -> slope frame
-        ground = terrain_height(feet_slope, ep.rocks)
-        gap = (feet_slope[:, 2] - r_foot - ground).min()
-        data.qpos[f:f + 3] += tilt[:, 2] * (ep.initial_gap - gap)
-        if abs(ep.initial_gap - gap) < 1e-9:
+        soles = data.site_xpos[idx.foot_sites] @ tilt  # world -> slope frame
+        # The sole's lowest rim point: r sin(angle between pad axis and slope normal) lower.
+        axis_n = data.site_xmat[idx.foot_sites].reshape(-1, 3, 3)[:, :, 2] @ tilt[:, 2]
+        rim = r_pad * np.sqrt(np.clip(1.0 - axis_n**2, 0.0, 1.0))
+        gap = (soles[:, 2] - rim - terrain_height(soles, ep.rocks)).min()
+        data.qpos[f:f + 3] += tilt[:, 2] * (target_gap - gap)
+        if abs(target_gap - gap) < 1e-9:
             break
     d = math.radians(ep.horizontal_direction)
     data.qvel[idx.free_dof:idx.free_dof + 3] = (ep.horizontal_velocity * math.cos(d),
                                                 ep.horizontal_velocity * math.sin(d),
-                                                -ep.vertical_velocity)
+                                                -speed)
     data.ctrl[idx.actuators] = motor_targets(q_nom, idx)
-    mujoco.mj_forward(model, data)
-    for c in range(data.ncon):
-        g1, g2 = data.contact.geom1[c], data.contact.geom2[c]
-        if {g1, g2} & set(idx.robot_geoms.tolist()) and data.contact.dist[c] < 0:
-            raise RuntimeError("initial state interpenetrates the terrain; raise initial_gap")
+    # A rock under a pad's rim (the height above is taken under its centre) can still
+    # interpenetrate: lift along the normal by the deepest penetration until none is left.
+    terrain = set(idx.terrain.tolist())
+    for _ in range(4):
+        mujoco.mj_forward(model, data)
+        depth = max([-data.contact.dist[c] for c in range(data.ncon)
+                     if {data.contact.geom1[c], data.contact.geom2[c]} & terrain], default=0.0)
+        if depth <= 1e-9:
+            return
+        data.qpos[f:f + 3] += tilt[:, 2] * (depth + max(target_gap, 1e-6))
+    raise RuntimeError("initial state interpenetrates the terrain; raise initial_gap")

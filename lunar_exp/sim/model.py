@@ -130,22 +130,26 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
 
 
 def stand(model: mujoco.MjModel, data: mujoco.MjData, feet, seconds: float) -> tuple[float, float]:
-    """Step a placed robot for `seconds`; -> (mean normal load, mean sinkage) of its foot
-    contacts over the second half (N, m)."""
+    """Step a placed robot for `seconds`; -> (mean normal load per foot, mean sinkage) over the
+    second half (N, m). A flat pad touches at several contact points: its load is their sum,
+    its sinkage their mean depth."""
     n = int(seconds / model.opt.timestep)
-    depth, force = [], []
+    feet = np.asarray(feet).tolist()
+    load = np.zeros(len(feet))
+    depth = [[] for _ in feet]
     f6 = np.zeros(6)
-    feet = set(np.asarray(feet).tolist())
+    samples = 0
     for i in range(n):
         mujoco.mj_step(model, data)
         if i < n // 2:
             continue
+        samples += 1
         for c in range(data.ncon):
-            if data.contact.geom1[c] in feet or data.contact.geom2[c] in feet:
-                mujoco.mj_contactForce(model, data, c, f6)
-                depth.append(-data.contact.dist[c])
-                force.append(f6[0])
-    if not depth or np.mean(depth) <= 0:
+            for j, foot in enumerate(feet):
+                if foot in (data.contact.geom1[c], data.contact.geom2[c]):
+                    mujoco.mj_contactForce(model, data, c, f6)
+                    load[j] += f6[0]
+                    depth[j].append(-data.contact.dist[c])
+    if not all(depth) or min(np.mean(d) for d in depth) <= 0:
         raise RuntimeError("the robot did not stand on its feet")
-    return float(np.mean(force)), float(np.mean(depth))
-
+    return float(load.mean() / samples), float(np.mean([np.mean(d) for d in depth]))

@@ -34,12 +34,22 @@ def foot_geom(leg: str) -> str:
     return f"{leg}_foot_geom"
 
 
-def foot_site(leg: str) -> str:
+def foot_touch_site(leg: str) -> str:
+    """The volume whose contacts the foot's touch sensor sums."""
     return f"{leg}_foot_touch"
 
 
-def foot_ft_site(leg: str) -> str:
-    return f"{leg}_foot_ft"
+def foot_site(leg: str) -> str:
+    """The centre of the pad's sole, axes the pad's (z normal to the sole, up)."""
+    return f"{leg}_sole"
+
+
+def leg_ft_site(leg: str) -> str:
+    """The leg's six-axis force/torque sensor, at its mount on the body (the hip-roll axis).
+    Its frame is the hip's: x along the leg's plane of motion, outward from the body; z the
+    body's up. It reads the wrench that the leg puts on the body, compression FZ > 0 (MuJoCo's
+    force/torque sensors read the parent's wrench on the child: analysis/tables negates it)."""
+    return f"{leg}_leg_ft"
 
 
 # Sensor names (one home; the task reads sensordata through these).
@@ -69,12 +79,12 @@ def s_foot_touch(leg: str) -> str:
     return f"{leg}_foot_normal_force"
 
 
-def s_foot_force(leg: str) -> str:
-    return f"{leg}_foot_force"
+def s_leg_force(leg: str) -> str:
+    return f"{leg}_leg_force"
 
 
-def s_foot_torque(leg: str) -> str:
-    return f"{leg}_foot_moment"
+def s_leg_torque(leg: str) -> str:
+    return f"{leg}_leg_moment"
 
 
 def s_foot_pos(leg: str) -> str:
@@ -96,9 +106,9 @@ def sensors():
                   (s_jointvel(j), "jointvel", 1, dict(joint=j)),
                   (s_torque(j), "actuatorfrc", 1, dict(actuator=actuator(j)))]
     for leg in LEGS:
-        table += [(s_foot_touch(leg), "touch", 1, dict(site=foot_site(leg))),
-                  (s_foot_force(leg), "force", 3, dict(site=foot_ft_site(leg))),
-                  (s_foot_torque(leg), "torque", 3, dict(site=foot_ft_site(leg))),
+        table += [(s_foot_touch(leg), "touch", 1, dict(site=foot_touch_site(leg))),
+                  (s_leg_force(leg), "force", 3, dict(site=leg_ft_site(leg))),
+                  (s_leg_torque(leg), "torque", 3, dict(site=leg_ft_site(leg))),
                   (s_foot_pos(leg), "framepos", 3, dict(objtype="site", objname=foot_site(leg)))]
     return table
 

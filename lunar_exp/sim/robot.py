@@ -33,17 +33,18 @@ def build_mjcf(cfg) -> mjcf.RootElement:
         raise ValueError(f"robot.total_mass={cfg.total_mass} kg is below the legs' own mass")
     root = mjcf.RootElement(model=cfg.name)
     root.compiler.angle = "radian"
-    root.default.joint.damping = cfg.joint_damping
-    root.default.joint.armature = cfg.joint_armature
     root.default.joint.limited = True
-    # Robot geoms collide with the terrain only (terrain conaffinity=1), never with each other.
-    root.default.geom.contype = 1
+    # Contact bits: the terrain has conaffinity 1, the torso conaffinity 2. Leg geoms (contype
+    # 1|2) hit the terrain and the torso, never each other; the torso (contype 1) hits the
+    # terrain. A thigh starts inside the torso's corner, so torso-thigh pairs are excluded.
+    root.default.geom.contype = 3
     root.default.geom.conaffinity = 0
     root.default.geom.rgba = (0.75, 0.72, 0.65, 1)
 
     torso = root.worldbody.add("body", name=N.TORSO)
     torso.add("inertial", pos=(0, 0, 0), mass=m_body, diaginertia=box_inertia(m_body, cfg.body.size))
-    torso.add("geom", name=N.TORSO_GEOM, type="box", size=(lx / 2, ly / 2, lz / 2), mass=0)
+    torso.add("geom", name=N.TORSO_GEOM, type="box", size=(lx / 2, ly / 2, lz / 2), mass=0,
+              contype=1, conaffinity=2)
     torso.add("site", name=N.IMU_SITE, pos=(0, 0, 0), size=(0.02,))
     # Touch site a little larger than the body box: any body-terrain contact lies inside it.
     torso.add("site", name=N.TORSO_TOUCH_SITE, type="box",
@@ -52,6 +53,9 @@ def build_mjcf(cfg) -> mjcf.RootElement:
     ranges = cfg.joint_range_deg
     kp, kd, tmax = cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit
     small = 1e-4  # inertia of point-like masses (motors), kg m^2
+    motor = dict(damping=cfg.motor_damping, armature=cfg.motor_armature)
+    pad = foot_pad(cfg)
+    ankle = leg.ankle
     for name in N.LEGS:
         sx, sy = N.LEG_SIGNS[name]
         yaw = 0.0 if sx > 0 else math.pi
@@ -60,10 +64,13 @@ def build_mjcf(cfg) -> mjcf.RootElement:
                         quat=(math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)))
         hip.add("inertial", pos=(0, 0, 0), mass=2 * leg.joint_mass, diaginertia=(small,) * 3)
         hip.add("joint", name=f"{name}_hip_roll", type="hinge", axis=(1, 0, 0),
-                range=np.deg2rad(ranges.hip_roll))
+                range=np.deg2rad(ranges.hip_roll), **motor)
+        # Six-axis force/torque sensor at the leg's mount (see names.leg_ft_site).
+        hip.add("site", name=N.leg_ft_site(name), size=(0.015,))
         thigh = hip.add("body", name=f"{name}_thigh")
         thigh.add("joint", name=f"{name}_hip_pitch", type="hinge", axis=(0, -1, 0),
-                  range=np.deg2rad(ranges.hip_pitch))
+                  range=np.deg2rad(ranges.hip_pitch), **motor)
+        root.contact.add("exclude", body1=torso, body2=thigh)
         thigh.add("geom", name=f"{name}_thigh_geom", type="capsule", size=(leg.link_radius,),
                   fromto=(0, 0, 0, leg.thigh_length, 0, 0), mass=leg.thigh_mass)
         spring_a = thigh.add("site", name=f"{name}_spring_thigh", pos=(cfg.spring.thigh_anchor, 0, 0),
@@ -77,20 +84,29 @@ def build_mjcf(cfg) -> mjcf.RootElement:
         spring_b = shank.add("site", name=f"{name}_spring_shank", pos=(-cfg.spring.shank_anchor, 0, 0),
                              size=(0.01,))
         foot = shank.add("body", name=N.foot_body(name), pos=(leg.shank_length, 0, 0))
-        foot.add("geom", name=N.foot_geom(name), type="sphere", size=(leg.foot_radius,),
-                 mass=leg.foot_mass, rgba=(0.4, 0.4, 0.45, 1))
-        foot.add("site", name=N.foot_site(name), type="sphere", size=(leg.foot_radius * 1.05,),
+        for axis_name, axis in (("pitch", pad["y"]), ("roll", pad["x"])):
+            foot.add("joint", name=f"{name}_ankle_{axis_name}", type="hinge", axis=axis,
+                     range=np.deg2rad([-ankle.range_deg, ankle.range_deg]),
+                     stiffness=ankle.stiffness, damping=ankle.damping)
+        foot.add("geom", name=N.foot_geom(name), type="cylinder", mass=leg.foot_mass,
+                 size=(leg.foot_radius, leg.foot_thickness / 2), pos=pad["centre"],
+                 quat=pad["quat"], rgba=(0.4, 0.4, 0.45, 1))
+        foot.add("geom", name=f"{name}_ankle_geom", type="capsule", size=(0.02,), mass=0,
+                 fromto=(0, 0, 0, *pad["top"]), contype=0, conaffinity=0)  # visual only
+        # Touch site: the pad plus the depth a foot sinks, so every pad contact lies inside.
+        foot.add("site", name=N.foot_touch_site(name), type="cylinder", pos=pad["centre"],
+                 quat=pad["quat"], size=(leg.foot_radius * 1.05, leg.foot_thickness / 2 + 0.05),
                  rgba=(0, 0, 0, 0))
-        # Foot F/T frame: z along the shank towards the knee (compression reads +Fz).
-        foot.add("site", name=N.foot_ft_site(name), size=(0.01,),
-                 quat=(math.cos(-math.pi / 4), 0, math.sin(-math.pi / 4), 0))
+        foot.add("site", name=N.foot_site(name), pos=pad["sole"], quat=pad["quat"], size=(0.01,))
 
         spr = root.tendon.add("spatial", name=N.spring(name), stiffness=cfg.spring.stiffness,
                               springlength=(0.0, cfg.spring.free_length), rgba=(0.9, 0.3, 0.2, 1),
                               width=0.008)
         spr.add("site", site=spring_a)
         spr.add("site", site=spring_b)
-        drive = root.tendon.add("fixed", name=N.knee_drive(name))
+        # The knee motor turns the shank's angle to the hip link: its rotor inertia and gearbox
+        # friction sit on that coordinate (the tendon), not on the knee joint.
+        drive = root.tendon.add("fixed", name=N.knee_drive(name), **motor)
         drive.add("joint", joint=f"{name}_hip_pitch", coef=1.0)
         drive.add("joint", joint=f"{name}_knee_pitch", coef=1.0)
 
@@ -105,6 +121,21 @@ def build_mjcf(cfg) -> mjcf.RootElement:
     for name, kind, _dim, attrs in N.sensors():
         root.sensor.add(kind, name=name, **attrs)
     return root
+
+
+def foot_pad(cfg) -> dict:
+    """Where the flat foot pad sits in the foot body's frame (the shank's, origin at the shank
+    tip): its axis is the body's z at the nominal posture, so the sole is parallel to the body's
+    bottom (the PFBM keeps the shank's angle to the body whatever the hip does), and the sole
+    lies `ankle_height` below the shank tip. -> centre, top and sole points, geom quaternion."""
+    deg = cfg.nominal_posture_deg
+    shank_pitch = math.radians(deg.hip_pitch + deg.knee_pitch)   # shank angle in the hip frame
+    down = -np.array([math.sin(shank_pitch), 0.0, math.cos(shank_pitch)])  # -z_hip, shank frame
+    sole = cfg.leg.ankle_height * down
+    return {"sole": sole, "centre": sole - 0.5 * cfg.leg.foot_thickness * down,
+            "top": sole - cfg.leg.foot_thickness * down,
+            "quat": (math.cos(shank_pitch / 2), 0.0, math.sin(shank_pitch / 2), 0.0),
+            "x": (math.cos(shank_pitch), 0.0, -math.sin(shank_pitch)), "y": (0.0, 1.0, 0.0)}
 
 
 class LunarQuadruped(composer.Entity):

@@ -75,7 +75,6 @@ class Signals:
     joint_pos: np.ndarray      # (B, 12)
     joint_vel: np.ndarray      # (B, 12)
     foot_pos: np.ndarray       # (B, 4, 3) world
-    foot_wrench: np.ndarray    # (B, 4, 6) force and moment in each foot's frame
     finite: np.ndarray         # (B,) every sensor reading finite
 
 
@@ -85,8 +84,6 @@ _TORQUE = tuple(N.s_torque(j) for j in N.JOINTS)
 _JOINT_POS = tuple(N.s_jointpos(j) for j in N.JOINTS)
 _JOINT_VEL = tuple(N.s_jointvel(j) for j in N.JOINTS)
 _FOOT_POS = tuple(N.s_foot_pos(l) for l in N.LEGS)
-_FOOT_FORCE = tuple(N.s_foot_force(l) for l in N.LEGS)
-_FOOT_TORQUE = tuple(N.s_foot_torque(l) for l in N.LEGS)
 
 
 def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
@@ -110,7 +107,5 @@ def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
         joint_pos=layout.stack(last, _JOINT_POS),
         joint_vel=layout.stack(last, _JOINT_VEL),
         foot_pos=layout.stack(last, _FOOT_POS),
-        foot_wrench=np.concatenate([layout.stack(last, _FOOT_FORCE),
-                                    layout.stack(last, _FOOT_TORQUE)], -1),
         finite=finite,
     )
