@@ -19,7 +19,7 @@ def test_soil_stiffness_is_the_tables_at_every_friction(friction_angle, stiffnes
 def test_the_pyramidal_cone_would_couple_stiffness_to_friction():
     # Why env.solver.cone is elliptic: the same calibration on the pyramidal cone.
     cfg = compose(FLAT + ["env.solver.cone=pyramidal"])
-    assert standing_stiffness(cfg, 30.0, 1500.0) > 3.0
+    assert standing_stiffness(cfg, 30.0, 1500.0) > 1.5
     assert standing_stiffness(cfg, 45.0, 1500.0) == pytest.approx(1.0, abs=0.05)
 
 

@@ -13,10 +13,10 @@ leg:
   thigh_mass: 2.1            # kg (Table 1)
   shank_mass: 1.2            # kg (Table 1)
   foot_mass: 0.6             # kg (Table 1)
-  # Flat circular foot pad, fixed to the shank with its sole parallel to the body's bottom
-  # (docs/formulation.md, "Feet"). Not in the paper: radius sets the area pi r^2 that maps soil
-  # pressure to force; ankle_height keeps the leg's reach of the earlier 0.1 m sphere foot.
-  foot_radius: 0.1           # m
+  # Flat circular foot pad on a passive ankle (docs/formulation.md, "Feet"). Not in the paper:
+  # the radius sets the area pi r^2 that carries the soil pressure; ankle_height keeps the
+  # leg's reach of the earlier 0.1 m sphere foot.
+  foot_radius: 0.1986        # m; identified on TC1 (experiments/identify_tc1.py)
   foot_thickness: 0.03       # m
   ankle_height: 0.1          # m, shank tip to sole along the pad's axis
   ankle:                     # passive pitch + roll ankle at the shank tip: the pad conforms to
@@ -30,23 +30,27 @@ joint_range_deg:             # Table 1
   knee_pitch: [-180.0, 70.0]
 # Drive train, on the three motor coordinates (hip roll, hip pitch, and the knee motor's
 # shank-to-hip-link angle): gearbox viscous friction and reflected rotor inertia, both at the
-# joint side. Not in the paper.
-motor_damping: 0.5           # N m s/rad
-motor_armature: 0.05         # kg m^2
+# joint side. Not in the paper: identified on TC1 (experiments/identify_tc1.py,
+# experiments/results/identification_tc1.json).
+motor_damping: 3.5988        # N m s/rad
+motor_armature: 4.9071       # kg m^2 (rotor inertia x gear ratio^2)
 spring:                      # knee tension spring of the PFBM (Table 1)
   stiffness: 6000.0          # N/m
   free_length: 0.21          # m; tension-only: no force at or below this length
-  thigh_anchor: 0.30         # m along the thigh from the hip axis
-  shank_anchor: 0.12         # m along the shank from the knee axis
+  # The anchors are not in the paper: identified on TC1 (experiments/identify_tc1.py).
+  thigh_anchor: 0.1698       # m along the thigh from the hip axis
+  shank_anchor: 0.1552       # m, lever behind the knee axis on the shank
 pd:                          # PD table; applied at the physics rate inside MuJoCo
   kp: 210.0                  # N m/rad
   kd: 21.0                   # N m s/rad
   torque_limit: 140.0        # N m
-gear_ratio: 100.0            # motor rpm = gear_ratio x joint rpm (paper tables report motor speed)
-# Nominal landing posture (rad-free: degrees). At zero the thigh points horizontally outward
-# from the hip and the shank continues it; hip pitch -45 and knee -90 put the foot under the hip
-# with the knee outward, both joints mid-range so the leg can both extend and fold.
+gear_ratio: 172.2            # motor rpm = gear_ratio x joint rpm (the paper's tables give motor
+                             # speed, not the ratio): identified on TC1 (experiments/identify_tc1.py)
+# Nominal landing posture (degrees). At zero the thigh points horizontally outward from the hip
+# and the shank continues it. Not in the paper: identified on TC1 (experiments/identify_tc1.py)
+# from its motor speeds and torques, the leg sensor's lever |MY| / FZ (the foot ~0.6 m
+# outboard of the mount) and the stance coming to rest: a splayed, nearly straight leg.
 nominal_posture_deg:
   hip_roll: 0.0
-  hip_pitch: -45.0
-  knee_pitch: -90.0
+  hip_pitch: -20.3867
+  knee_pitch: -11.6031

@@ -29,7 +29,7 @@ def _episode(cfg, n_rocks, **over) -> E.Episode:
 
 
 def standing_stiffness(cfg, friction_angle: float, stiffness_modulus: float,
-                       total_mass: float = 250.0, seconds: float = 3.0) -> float:
+                       total_mass: float = 250.0, seconds: float = 6.0) -> float:
     """Effective foot-soil stiffness of the robot standing on flat ground, over the soil table's
     mapping soil_stiffness(k_eq, foot radius): mean foot load / mean sinkage, second half."""
     c = build_model(cfg)

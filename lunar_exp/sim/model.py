@@ -106,7 +106,7 @@ def build_model(cfg) -> CompiledModel:
     return describe(model, cfg)
 
 
-def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 3.0,
+def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 6.0,
                       reference_stiffness: float = 2000.0) -> float:
     """N/m of foot-soil stiffness per unit of MuJoCo's direct solref stiffness, measured on this
     robot: stand it on flat ground with a reference solref and divide the mean foot load by the

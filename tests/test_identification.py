@@ -1,0 +1,51 @@
+"""The TC1 identification (experiments/identify_tc1.py): its objective, and that conf/ carries
+the values it fitted."""
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from lunar_exp.config import compose
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "experiments"))
+import identify_tc1 as ident  # noqa: E402
+
+RESULT = ROOT / "experiments" / "results" / "identification_tc1.json"
+
+
+def test_conf_carries_the_identified_values():
+    fitted = json.loads(RESULT.read_text())["fitted"]
+    cfg = compose([])
+    assert set(fitted) == set(ident.UNKNOWNS) | {"robot.gear_ratio"}
+    for key, value in fitted.items():
+        assert OmegaConf.select(cfg, key) == pytest.approx(value, abs=1e-3), key
+
+
+def test_the_paper_s_values_are_not_among_the_unknowns():
+    given = {"robot.pd.kp", "robot.pd.kd", "robot.pd.torque_limit", "robot.spring.stiffness",
+             "robot.spring.free_length", "robot.leg.thigh_length", "robot.leg.shank_length",
+             "robot.leg.foot_mass", "robot.total_mass"}
+    assert not given & set(ident.UNKNOWNS)
+    lo, hi, _ = ident.UNKNOWNS["env.soil.stiffness_modulus"]
+    assert (lo, hi) == (840.0, 2800.0)                       # the soil table's range
+
+
+def test_gear_ratio_and_loss():
+    hw = ident.targets()
+    exact = {"speed": hw["speed"] / 120.0, "torque": hw["torque"], "fz": hw["fz"],
+             "lever": hw["lever"], "rest_speed": 0.001}
+    g = ident.gear_ratio(exact, hw)
+    assert g == pytest.approx(120.0)
+    assert ident.loss(ident.scaled(exact, g), hw) == pytest.approx(0.0, abs=1e-12)
+    # 20 % too little torque everywhere: 2 joint-torque targets (leg means) of weight 1
+    weak = {**ident.scaled(exact, g), "torque": hw["torque"] * 0.8}
+    assert ident.loss(weak, hw) == pytest.approx(2 * math.log(0.8) ** 2)
+    # a stance still moving at 5 cm/s pays log(10)^2 on top
+    moving = {**ident.scaled(exact, g), "rest_speed": 0.05}
+    assert ident.loss(moving, hw) == pytest.approx(math.log(10) ** 2)
+    assert np.isfinite(ident.loss(weak, hw))
