@@ -5,8 +5,8 @@ foot beside the hardware's; the peak wrench at each leg's six-axis sensor; the a
 
 One deterministic episode per condition: randomization=none (the nominal soil, inertia and
 touchdown gap of conf/env and conf/robot, the values identified on TC1) with the condition's
-mass, velocities and slope. TC1 is the identification condition (experiments/identify_tc1.py);
-TC2 and TC3 are held out.
+mass, velocities and slope, recorded whole (8 s: no success end, no acceleration abort).
+TC1 is the identification condition (experiments/identify_tc1.py); TC2 and TC3 are held out.
 
 Run: python experiments/test_conditions.py --policy nominal --out experiments/results
      python experiments/test_conditions.py --policy checkpoint --checkpoint PATH --out DIR
@@ -27,6 +27,10 @@ from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
 
 SCENARIOS = ("tc1", "tc2", "tc3")
+# The hardware lands and stands, whatever the task would call it: record the whole 8 s, with
+# no success end and no acceleration abort (the peaks are reported, not acted on).
+RECORD_WHOLE = ["task.success.terminate=false", "task.limits.lin_acc.abort=1e9",
+                "task.limits.ang_acc.abort=1e9"]
 ROLE = {"tc1": "identification", "tc2": "held out", "tc3": "held out"}
 
 
@@ -41,7 +45,7 @@ def load(policy: str, checkpoint: str | None):
 def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
     parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
              "One deterministic episode per condition (randomization=none with the condition's "
-             "mass, velocities and slope; seed %d). Legs 1-4 of the paper are our fl, fr, rl, rr. "
+             "mass, velocities and slope; seed %d; the whole 8 s: no success end, no acceleration abort). Legs 1-4 of the paper are our fl, fr, rl, rr. "
              "TC1 identified the unknowns (experiments/identify_tc1.py); TC2 and TC3 are held "
              "out. The leg sensor sits at the leg's mount on the body, as the paper's evidently "
              "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
@@ -49,7 +53,7 @@ def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
              "world.\n" % seed]
     out = {"policy": policy_name, "deviation_pct": {}, "conditions": {}}
     for sc in SCENARIOS:
-        cfg = compose([f"scenario={sc}", "randomization=none"])
+        cfg = compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE])
         rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
         parts.append(T.tables_markdown(rec, sc, policy_name))
