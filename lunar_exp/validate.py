@@ -318,6 +318,9 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
                           f"({env.episode_steps * ct:.2f} s)")
     _num(cfg, "task.action.scale_deg", lo=0)
+    from lunar_exp.task.impact import MEASURES
+    if task.impact_measure not in MEASURES:
+        raise ConfigError(f"task.impact_measure={task.impact_measure!r}: allowed {list(MEASURES)}")
     if task.observation.frame not in ("terrain", "world"):
         raise ConfigError(f"task.observation.frame={task.observation.frame!r}: allowed "
                           "['terrain', 'world']")

@@ -164,3 +164,22 @@ def test_sensor_layout_from_the_table_is_the_compiled_one(cfg):
     assert SensorLayout.from_table() == compiled.layout
     assert SensorLayout.from_table().size == compiled.model.nsensordata
     assert compiled.substeps == 10 and compiled.calibration > 0
+
+
+# ---- impact measure ---------------------------------------------------------------------
+def test_braking_measure_reads_zero_in_free_fall_and_the_deceleration_in_braking():
+    from lunar_exp.task.impact import braking, kinematic
+
+    g, th = 1.62, np.radians(8.0)
+    n = np.array([[np.sin(th), 0.0, np.cos(th)], [0.0, 0.0, 1.0]])          # 8 deg, flat
+    fall = np.tile([0.0, 0.0, -g], (2, 3, 1))                                  # (B=2, S=3, 3)
+    before, after = np.zeros((2, 3), bool), np.ones((2, 3), bool)
+    np.testing.assert_allclose(kinematic(fall, n, before), g)                 # the old floor
+    np.testing.assert_allclose(braking(fall, n, before), 0.0)                 # no floor
+    # a bounce after touchdown on 8 deg: gravity's slope component, g sin(8 deg)
+    np.testing.assert_allclose(braking(fall, n, after), [[g * np.sin(th)] * 3, [0.0] * 3], atol=1e-12)
+    # braking 3 m/s^2 along the support direction, plus a 1 m/s^2 shove along the slope
+    shove = np.cross(n[0], [0.0, 1.0, 0.0])
+    acc = np.stack([np.tile(3.0 * n[0] + shove, (3, 1)), np.tile(3.0 * n[1], (3, 1))])
+    np.testing.assert_allclose(braking(acc, n, after), [[np.sqrt(10.0)] * 3, [3.0] * 3])
+    np.testing.assert_allclose(braking(acc, n, before), [[3.0] * 3, [3.0] * 3])

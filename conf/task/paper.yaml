@@ -3,6 +3,10 @@ limits:
   lin_acc: {limit: 2.0, abort: 10.2}      # m/s^2, body linear acceleration without gravity
   ang_acc: {limit: 12.0, abort: 30.0}     # rad/s^2
   tilt_deg: 20.0                          # body z vs support direction: beyond it -> termination
+# The linear acceleration the limits, peaks and rewards read (docs/formulation.md "Peaks"):
+# braking: deceleration along the support direction + tangential part once touched (free fall
+# reads 0); kinematic: |a| of the body (free fall reads g: every landing's peak >= 1.62).
+impact_measure: braking
 success:                                  # stability window (success table)
   roll_pitch_deg: 2.0
   normal_velocity: 0.04                   # m/s

@@ -26,6 +26,9 @@ def body_energy(rec: Recording) -> np.ndarray:
 
 
 def lin_acc(rec: Recording) -> np.ndarray:
+    """Per substep: the task's impact measure as recorded (task.impact_measure), else |a|."""
+    if rec.lin_acc is not None:
+        return rec.lin_acc
     return np.linalg.norm(rec.sensor(N.S_LINACC) - [0.0, 0.0, rec.gravity], axis=-1)
 
 
@@ -93,7 +96,7 @@ def plot_accelerations(rec: Recording, path: Path, limits: dict, title: str = ""
     t = rec.time
     starts = contact_intervals(foot_forces(rec), rec.contact_threshold, rec.dt)
     fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
-    for ax, (key, label, y) in zip(axes, (("lin_acc", "linear acc |a - g| (m/s^2)", lin_acc(rec)),
+    for ax, (key, label, y) in zip(axes, (("lin_acc", "linear acc (m/s^2)", lin_acc(rec)),
                                           ("ang_acc", "angular acc (rad/s^2)", ang_acc(rec)))):
         shade_phases(ax, rec, legend=ax is axes[0])
         limit, abort = limits[key]

@@ -31,6 +31,7 @@ class Recording:
     model: mujoco.MjModel | None = None       # as the episode edited it (terrain, rocks)
     episode: object | None = None             # the drawn sim.episode.Episode
     torso: int | None = None                  # the torso's body id in `model`
+    lin_acc: np.ndarray | None = None         # (T * S,) the task's impact measure per substep
 
     def sensor(self, name) -> np.ndarray:
         return self.layout.get(self.sensordata, name)
@@ -61,7 +62,7 @@ def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=Non
     task = env.task
     td = env.reset()
     model = copy.deepcopy(env.physics.model.ptr)
-    rows, qpos, infos = [], [], []
+    rows, qpos, infos, lin = [], [], [], []
     limit = max_steps or int(cfg.env.episode_steps)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(limit):
@@ -69,6 +70,7 @@ def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=Non
             rows.append(task.last_substep_sensors)
             qpos.append(task.last_substep_qpos)
             infos.append(task.result.info)
+            lin.append(task.logic.substep_lin_acc[0].copy())
             if td["next", "done"].item():
                 break
             td = step_mdp(td)
@@ -79,6 +81,6 @@ def record_episode(cfg, policy, randomization=None, seed: int = 0, max_steps=Non
                     gravity=cfg.env.gravity, gear_ratio=cfg.robot.gear_ratio,
                     contact_threshold=cfg.task.observation.contact_force_threshold,
                     qpos=np.concatenate(qpos), model=model, episode=task.episode,
-                    torso=task.compiled.index.torso)
+                    torso=task.compiled.index.torso, lin_acc=np.concatenate(lin))
     env.close()
     return rec

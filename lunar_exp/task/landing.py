@@ -17,6 +17,7 @@ from lunar_exp.sim import robot_params as R
 from lunar_exp.task import geometry as G
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
+from lunar_exp.task.impact import measure as impact_measure
 from lunar_exp.task.rewards import RewardFunction, StepContext
 from lunar_exp.task.signals import SensorLayout, Signals, extract
 from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failure_cause
@@ -69,6 +70,7 @@ class LandingLogic:
         self.task_cfg = plain(cfg.task)
         self.gravity = float(cfg.env.gravity)
         self.limits = Limits.from_config(cfg)
+        self.impact = impact_measure(cfg.task.impact_measure)
         self.layout = layout
         self.B = batch
         self.dt = cfg.env.control_timestep
@@ -185,7 +187,12 @@ class LandingLogic:
         self.step_count += 1
 
         # Episode peaks over every physics substep: impacts last a few milliseconds.
-        step_lin, step_ang = sig.lin_acc.max(1), sig.ang_acc.max(1)
+        thr = t.observation.contact_force_threshold
+        touched = self.touched[:, None] | np.logical_or.accumulate(
+            (sig.foot_force > thr).any(-1), axis=1)                 # (B, S) since touchdown
+        self.substep_lin_acc = self.impact(sig.lin_acc, geo.n, touched)   # (B, S), analysis
+        step_lin = self.substep_lin_acc.max(1)
+        step_ang = sig.ang_acc.max(1)
         new_lin, new_ang = np.maximum(self.peak_lin, step_lin), np.maximum(self.peak_ang, step_ang)
         growth_lin, growth_ang = new_lin - self.peak_lin, new_ang - self.peak_ang
         self.peak_lin, self.peak_ang = new_lin, new_ang

@@ -63,7 +63,7 @@ class SensorLayout:
 @dataclass
 class Signals:
     """What one control step measured, batched (B = envs, S = physics substeps)."""
-    lin_acc: np.ndarray        # (B, S) |a - g| of the body, m/s^2
+    lin_acc: np.ndarray        # (B, S, 3) body acceleration, world, gravity removed, m/s^2
     ang_acc: np.ndarray        # (B, S) |alpha| of the body, rad/s^2
     foot_force: np.ndarray     # (B, S, 4) foot normal force, N
     torque: np.ndarray         # (B, S, 12) applied joint torques, N m
@@ -95,7 +95,7 @@ def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
     last = sd[:, -1]
     g_up = np.array([0.0, 0.0, gravity])  # framelinacc reads +g at rest: remove it
     return Signals(
-        lin_acc=np.linalg.norm(layout.get(sd, N.S_LINACC) - g_up, axis=-1),
+        lin_acc=layout.get(sd, N.S_LINACC) - g_up,
         ang_acc=np.linalg.norm(layout.get(sd, N.S_ANGACC), axis=-1),
         foot_force=layout.stack(sd, _FOOT_TOUCH),
         torque=layout.stack(sd, _TORQUE),

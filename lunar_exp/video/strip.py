@@ -24,7 +24,7 @@ class StripState:
     """What one frame's strip shows."""
     time: float                 # s since the episode start
     phase: str
-    lin_acc: float              # m/s^2, |a - g| of the body at this physics substep
+    lin_acc: float              # m/s^2, the task's impact measure at this physics substep
     peak_lin_acc: float         # episode peak so far (the task's metric)
     ang_acc: float              # rad/s^2
     peak_ang_acc: float

@@ -1,0 +1,37 @@
+"""The body's linear acceleration as the impact measure that the peaks, limits and rewards use
+(`task.impact_measure`; docs/formulation.md "Peaks").
+
+Both read the body's kinematic acceleration `a` (world frame, gravity removed from MuJoCo's
+reading: at rest a = 0, in free fall a = -g z):
+
+  kinematic  |a|: every acceleration, including free fall's, so a landing's episode peak is
+             never below g (1.62 m/s^2); the measure of sessions 1-4.
+  braking    sqrt(max(a . n, 0)^2 + c |a - (a . n) n|^2): the deceleration along the support
+             direction n (away from the ground; free fall's -g cos(slope) reads 0) and, once a
+             foot has touched (c = 1; c = 0 before), the tangential part. Free fall reads 0
+             before touchdown, and g sin(slope) in a bounce after it (0.23 m/s^2 on 8 deg).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+MEASURES = ("braking", "kinematic")
+
+
+def kinematic(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
+    """acc (B, S, 3) world, n (B, 3) unit, touched (B, S) bool -> (B, S) m/s^2."""
+    return np.sqrt((acc * acc).sum(-1))
+
+
+def braking(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
+    along = np.einsum("bsi,bi->bs", acc, n)
+    tangential = acc - along[..., None] * n[:, None, :]
+    t2 = np.where(touched, (tangential * tangential).sum(-1), 0.0)
+    return np.sqrt(np.maximum(along, 0.0) ** 2 + t2)
+
+
+def measure(name: str):
+    try:
+        return {"braking": braking, "kinematic": kinematic}[name]
+    except KeyError:
+        raise ValueError(f"task.impact_measure={name!r}: allowed {list(MEASURES)}") from None
