@@ -185,8 +185,10 @@ def flight_posture(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex,
 def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep: Episode,
                 robot_cfg) -> None:
     """Contact-consistent initial state: the legs as the PD holds the nominal targets in free
-    fall (flight_posture), body parallel to the slope (plus the jitter), lowest foot `initial_gap` above the local terrain (protrusions included), the
-    episode's landing velocity, nothing interpenetrating. Ends with mj_forward."""
+    fall (flight_posture), body parallel to the slope (plus the jitter), the lowest pad point
+    the release gap above the local terrain (protrusions included), the release speed that
+    lands at the episode's velocity (`release`), nothing interpenetrating. Ends with
+    mj_forward."""
     mujoco.mj_resetData(model, data)
     tilt = ep.tilt
     rot = tilt @ _rot_about(ep.jitter_axis, ep.attitude_jitter)
