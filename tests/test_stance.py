@@ -3,7 +3,7 @@ landing on the steepest slope that does not creep."""
 import numpy as np
 import pytest
 
-from lunar_exp.analysis.stance import landing, standing_stiffness
+from lunar_exp.analysis.stance import landing, placed, standing_stiffness
 from lunar_exp.config import compose
 
 FLAT = ["randomization=none", "env.slope=0", "env.protrusions.count=0"]
@@ -50,30 +50,17 @@ def test_leg_sensor_reads_the_legs_wrench_on_the_body_compression_positive():
     reading) equals the ground's force on its foot plus the leg's weight, moments about the
     mount, in the mount's frame: FZ > 0 under load (and MY = -FZ x the foot's outboard distance,
     as the paper's negative MY of every leg shows)."""
-    import copy
-
     import mujoco
 
-    from lunar_exp.analysis.stance import _episode
+    from lunar_exp.analysis.record import Recording
     from lunar_exp.analysis.tables import leg_wrench
-    from lunar_exp.config import plain
-    from lunar_exp.sim import episode as E
     from lunar_exp.sim import names as N
-    from lunar_exp.sim.model import build_model
 
-    cfg = compose(FLAT)
-    c = build_model(cfg)
-    m, rob = copy.deepcopy(c.model), plain(cfg.robot)
-    d = mujoco.MjData(m)
-    ep = _episode(cfg, len(c.index.rocks), vertical_velocity=0.0, slope=0.0)
-    E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
-    E.place_robot(m, d, c.index, ep, rob)
+    c, m, d, _ = placed(compose(FLAT), vertical_velocity=0.0, slope=0.0)
     for _ in range(2000):
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)
     mujoco.mj_rnePostConstraint(m, d)
-    from lunar_exp.analysis.record import Recording
-
     rec = Recording(layout=c.layout, sensordata=d.sensordata[None].copy(), info={}, dt=0.002,
                     substeps=1, body_mass=0.0, gravity=1.62, gear_ratio=1.0, contact_threshold=1.0)
     sensed = leg_wrench(rec)[0]                                   # (4, 6)
@@ -100,23 +87,11 @@ def test_leg_sensor_reads_the_legs_wrench_on_the_body_compression_positive():
 def test_the_landing_speed_is_the_touchdown_speed():
     """The paper's landing velocities are at touchdown: the release speed and gap make the
     free fall end at exactly the episode's vertical speed (0.3 m/s: from a lowered gap)."""
-    import copy
-
     import mujoco
 
-    from lunar_exp.analysis.stance import _episode
-    from lunar_exp.config import plain
-    from lunar_exp.sim import episode as E
-    from lunar_exp.sim.model import build_model
-
+    cfg = compose(["randomization=none", "env.protrusions.count=0"])
     for v, slope in ((0.3, 0.0), (0.8, 8.0)):
-        cfg = compose(["randomization=none", "env.protrusions.count=0"])
-        c = build_model(cfg)
-        m, rob = copy.deepcopy(c.model), plain(cfg.robot)
-        d = mujoco.MjData(m)
-        ep = _episode(cfg, len(c.index.rocks), vertical_velocity=v, slope=slope, initial_gap=0.06)
-        E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
-        E.place_robot(m, d, c.index, ep, rob)
+        c, m, d, _ = placed(cfg, vertical_velocity=v, slope=slope, initial_gap=0.06)
         while d.ncon == 0:
             vz = -d.qvel[c.index.free_dof + 2]
             mujoco.mj_step(m, d)

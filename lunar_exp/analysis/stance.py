@@ -28,28 +28,9 @@ def _episode(cfg, n_rocks, **over) -> E.Episode:
                      rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (n_rocks, 1)), **values)
 
 
-def standing_stiffness(cfg, friction_angle: float, stiffness_modulus: float,
-                       total_mass: float = 250.0, seconds: float = 6.0) -> float:
-    """Effective foot-soil stiffness of the robot standing on flat ground, over the soil table's
-    mapping soil_stiffness(k_eq, foot radius): mean foot load / mean sinkage, second half."""
-    c = build_model(cfg)
-    m = copy.deepcopy(c.model)
-    d = mujoco.MjData(m)
-    rob = plain(cfg.robot)
-    ep = _episode(cfg, len(c.index.rocks), total_mass=total_mass, inertia_scale=1.0,
-                  vertical_velocity=0.0, horizontal_velocity=0.0, slope=0.0, initial_gap=0.002,
-                  attitude_jitter=0.0, friction_angle=friction_angle,
-                  stiffness_modulus=stiffness_modulus, protrusion_count=0)
-    E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
-    E.place_robot(m, d, c.index, ep, rob)
-    load, sinkage = stand(m, d, c.index.feet, seconds)
-    return float(load / sinkage / soil_stiffness(stiffness_modulus, rob.leg.foot_radius))
-
-
-def landing(cfg, seconds: float = 8.0, **episode) -> dict:
-    """Land the nominal posture (zero residual) on the configured slope; per control step:
-    base speed (m/s) and each foot's slip speed (m/s, 0 in the air; a pad touching at several
-    points: the fastest of them)."""
+def placed(cfg, **episode):
+    """A fresh compiled robot placed for the episode (randomization midpoints, overridden by
+    `episode`): -> (compiled model, its MjModel copy, MjData, Episode)."""
     c = build_model(cfg)
     m = copy.deepcopy(c.model)
     d = mujoco.MjData(m)
@@ -57,6 +38,26 @@ def landing(cfg, seconds: float = 8.0, **episode) -> dict:
     ep = _episode(cfg, len(c.index.rocks), **episode)
     E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
     E.place_robot(m, d, c.index, ep, rob)
+    return c, m, d, ep
+
+
+def standing_stiffness(cfg, friction_angle: float, stiffness_modulus: float,
+                       total_mass: float = 250.0, seconds: float = 6.0) -> float:
+    """Effective foot-soil stiffness of the robot standing on flat ground, over the soil table's
+    mapping soil_stiffness(k_eq, foot radius): mean foot load / mean sinkage, second half."""
+    c, m, d, _ = placed(cfg, total_mass=total_mass, inertia_scale=1.0, vertical_velocity=0.0,
+                        horizontal_velocity=0.0, slope=0.0, initial_gap=0.002,
+                        attitude_jitter=0.0, friction_angle=friction_angle,
+                        stiffness_modulus=stiffness_modulus, protrusion_count=0)
+    load, sinkage = stand(m, d, c.index.feet, seconds)
+    return float(load / sinkage / soil_stiffness(stiffness_modulus, cfg.robot.leg.foot_radius))
+
+
+def landing(cfg, seconds: float = 8.0, **episode) -> dict:
+    """Land the nominal posture (zero residual) on the configured slope; per control step:
+    base speed (m/s) and each foot's slip speed (m/s, 0 in the air; a pad touching at several
+    points: the fastest of them)."""
+    c, m, d, ep = placed(cfg, **episode)
     feet = c.index.feet
     foot_body = m.geom_bodyid[feet]
     normal = ep.tilt[:, 2]
