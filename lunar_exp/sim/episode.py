@@ -189,7 +189,6 @@ def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep:
     the release gap above the local terrain (protrusions included), the release speed that
     lands at the episode's velocity (`release`), nothing interpenetrating. Ends with
     mj_forward."""
-    mujoco.mj_resetData(model, data)
     tilt = ep.tilt
     rot = tilt @ _rot_about(ep.jitter_axis, ep.attitude_jitter)
     quat = np.empty(4)

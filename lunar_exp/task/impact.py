@@ -15,9 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-MEASURES = ("braking", "kinematic")
-
-
 def kinematic(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
     """acc (B, S, 3) world, n (B, 3) unit, touched (B, S) bool -> (B, S) m/s^2."""
     return np.sqrt((acc * acc).sum(-1))
@@ -30,8 +27,11 @@ def braking(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(along, 0.0) ** 2 + t2)
 
 
+MEASURES = {"braking": braking, "kinematic": kinematic}
+
+
 def measure(name: str):
     try:
-        return {"braking": braking, "kinematic": kinematic}[name]
+        return MEASURES[name]
     except KeyError:
         raise ValueError(f"task.impact_measure={name!r}: allowed {list(MEASURES)}") from None
