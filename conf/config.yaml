@@ -8,6 +8,7 @@ defaults:
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
   - video: default            # rendering of landings (evaluate video=true, eval.video_every)
+  - controller: impedance     # the classical baseline's gains (policy=impedance)
   - _self_
 
 seed: 0

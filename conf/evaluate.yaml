@@ -1,14 +1,15 @@
-# python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  [scenario=tc3] [episodes=N]
-#   [video=true [compare=nominal|PATH]]  (video settings: conf/video)
+# python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal|impedance  [scenario=tc3] [episodes=N]
+#   [video=true [compare=nominal|impedance|PATH]]  (video settings: conf/video)
 defaults:
   - config
   - _self_
 
-policy: checkpoint            # checkpoint | nominal (zero residual: the nominal PD posture)
+policy: checkpoint            # checkpoint | nominal (zero residual: the nominal PD posture) |
+                              # impedance (the classical baseline, conf/controller)
 checkpoint: null
 episodes: 32
 export: false                 # also write the actor as TorchScript (actor.pt)
-compare: null                 # with video=true: nominal or a second checkpoint, shown beside the
+compare: null                 # with video=true: nominal, impedance or a second checkpoint, beside the
                               # policy on the same episodes
 hydra:
   run:

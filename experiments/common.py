@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from lunar_exp.config import compose
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -18,3 +20,18 @@ def policies(checkpoint: str | None) -> dict:
         cfg = compose(["policy=checkpoint", f"checkpoint={checkpoint}"], config_name="evaluate")
         out["learned"] = load_policy(cfg)[0]
     return out
+
+
+def latin_hypercube(n: int, dim: int, rng) -> np.ndarray:
+    """(n, dim) points in the unit cube, one per row and column stratum."""
+    return (rng.permuted(np.tile(np.arange(n), (dim, 1)), axis=1).T + rng.random((n, dim))) / n
+
+
+def nelder_mead(objective, u: np.ndarray, budget: int) -> None:
+    """Nelder-Mead in the unit cube from u (a simplex of 0.1 steps, inward near the top)."""
+    from scipy.optimize import minimize
+
+    simplex = [u] + [u + 0.1 * e * np.where(u > 0.85, -1, 1) for e in np.eye(len(u))]
+    minimize(objective, u, method="Nelder-Mead",
+             options={"maxfev": budget, "initial_simplex": np.array(simplex),
+                      "xatol": 1e-3, "fatol": 1e-5})

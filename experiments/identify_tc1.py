@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize
+from common import ROOT, latin_hypercube, nelder_mead
 
 from lunar_exp import jsonio
 from lunar_exp.analysis import tables as T
@@ -47,7 +47,6 @@ from lunar_exp.envs.factory import scenario_randomization
 from lunar_exp.rl.policies import NominalPolicy
 from lunar_exp.sim import names as N
 
-ROOT = Path(__file__).resolve().parent.parent
 # config key -> (low, high, start)
 UNKNOWNS = {
     "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -30.0),     # joint range -90..30
@@ -169,10 +168,7 @@ def main():
     dim = len(UNKNOWNS)
 
     def refine(u, budget):
-        simplex = [u] + [u + 0.1 * e * np.where(u > 0.85, -1, 1) for e in np.eye(dim)]
-        minimize(objective, u, method="Nelder-Mead",
-                 options={"maxfev": budget, "initial_simplex": np.array(simplex),
-                          "xatol": 1e-3, "fatol": 1e-5})
+        nelder_mead(objective, u, budget)
 
     previous = None
     if args.refine_from:
@@ -185,8 +181,7 @@ def main():
         # less of the work): the conf's start, an earlier fit's stance and a Latin hypercube,
         # then Nelder-Mead from the best few.
         rng = np.random.default_rng(args.seed)
-        lhs = (rng.permuted(np.tile(np.arange(args.starts), (dim, 1)), axis=1).T
-               + rng.random((args.starts, dim))) / args.starts
+        lhs = latin_hypercube(args.starts, dim, rng)
         first = np.array([(s - lo) / (hi - lo) for lo, hi, s in UNKNOWNS.values()])
         earlier = np.array([(EARLIER_FIT[k] - lo) / (hi - lo) for k, (lo, hi, _) in UNKNOWNS.items()])
         starts = sorted(((objective(u), i, u) for i, u in enumerate([first, earlier, *lhs])),

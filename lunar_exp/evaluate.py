@@ -1,5 +1,5 @@
-"""python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal  scenario=tc1|tc2|tc3|random
-                              [video=true [compare=nominal|PATH]]
+"""python -m lunar_exp.evaluate checkpoint=PATH | policy=nominal|impedance  scenario=tc1|tc2|tc3|random
+                              [video=true [compare=nominal|impedance|PATH]]
 
 Scores a policy on a scenario with a deterministic policy; writes eval.json (summary and every
 episode), eval.md (the paper's 7.2 metrics and the accelerations of episode 0 over time) and,
@@ -20,16 +20,21 @@ from lunar_exp.rundir import new_path, write_new
 from lunar_exp.validate import ConfigError, check_checkpoint, validate
 
 MAX_BATCH = 64
+BASELINES = ("nominal", "impedance")     # policies that need no checkpoint
 
 
 def load_policy(cfg, which: str | None = None):
-    """-> (policy module, description) of `which` ("nominal" or a checkpoint path; default:
-    the config's policy)."""
+    """-> (policy module, description) of `which` ("nominal", "impedance" or a checkpoint
+    path; default: the config's policy)."""
     from lunar_exp.rl.policies import NominalPolicy, checkpoint_policy
 
-    which = which or ("nominal" if cfg.policy == "nominal" else cfg.checkpoint)
+    which = which or (cfg.policy if cfg.policy in BASELINES else cfg.checkpoint)
     if which == "nominal":
         return NominalPolicy(), "nominal (zero residual)"
+    if which == "impedance":
+        from lunar_exp.rl.impedance import ImpedancePolicy
+
+        return ImpedancePolicy(cfg, cfg.controller), "impedance (classical)"
     _, policy, desc = checkpoint_policy(which, cfg)
     return policy, desc
 
@@ -137,11 +142,12 @@ def markdown(result: dict, columns: dict | None = None) -> str:
 
 def check_policy(cfg) -> None:
     """policy and checkpoint (evaluate's and the viewer's)."""
-    if cfg.policy not in ("checkpoint", "nominal"):
-        raise ConfigError(f"policy={cfg.policy!r}: allowed ['checkpoint', 'nominal']")
+    if cfg.policy not in ("checkpoint", *BASELINES):
+        raise ConfigError(f"policy={cfg.policy!r}: allowed {['checkpoint', *BASELINES]}")
     if cfg.policy == "checkpoint":
         if not isinstance(cfg.checkpoint, str) or not cfg.checkpoint:
-            raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal)")
+            raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal "
+                              "or policy=impedance)")
         check_checkpoint(cfg.checkpoint, cfg, "checkpoint")
 
 
@@ -154,7 +160,7 @@ def check(cfg) -> None:
         if not cfg.video.enabled:
             raise ConfigError(f"compare={cfg.compare}: shown beside the policy in the videos; "
                               "needs video=true")
-        if cfg.compare != "nominal":
+        if cfg.compare not in BASELINES:
             check_checkpoint(cfg.compare, cfg, "compare")
     if cfg.video.enabled:
         if cfg.video.episodes > cfg.episodes:

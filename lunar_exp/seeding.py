@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 # What a stream is for: training envs, and the fixed evaluation episodes.
-PURPOSES = {"train": 0, "eval": 1}
+PURPOSES = {"train": 0, "eval": 1, "tune": 2}   # tune: a baseline's tuning episodes
 MAX_SEED = 2**32 - 1        # seeds in [0, 2^32), as numpy and torch take them everywhere
 
 

@@ -318,6 +318,10 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
                           f"({env.episode_steps * ct:.2f} s)")
     _num(cfg, "task.action.scale_deg", lo=0)
+    for key, lo, hi in (("stiffness_scale", 0, None), ("damping_scale", 0, None),
+                        ("extension", -0.5, 0.5), ("retraction", 0, 1), ("retraction_start", 0, None),
+                        ("attitude_gain", None, None), ("attitude_rate_gain", None, None)):
+        _num(cfg, f"controller.{key}", lo=lo, hi=hi)      # the classical baseline's gains
     from lunar_exp.task.impact import MEASURES
     if task.impact_measure not in MEASURES:
         raise ConfigError(f"task.impact_measure={task.impact_measure!r}: allowed {list(MEASURES)}")

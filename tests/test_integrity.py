@@ -202,7 +202,8 @@ BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoi
                 (["policy=nominal", "episodes=0"], "episodes"),
                 (["policy=nominal", "episodes=1.5"], "episodes"),
                 (["policy=nominal", "scenario=tc9"], "scenario/tc9"),
-                (["policy=nominal", "+foo=1"], "foo")]
+                (["policy=nominal", "+foo=1"], "foo"),
+                (["policy=impedance", "controller.damping_scale=-1"], "controller.damping_scale")]
 
 
 @pytest.mark.parametrize("argv, needle", BAD_EVALUATE, ids=[" ".join(a) for a, _ in BAD_EVALUATE])

@@ -110,6 +110,8 @@ def test_dt_scaling_applies_to_dense_terms_only(cfg):
     ({"terms": {"height_barrier": {"params": {"flor": 0.1}}}}, "reward.terms.height_barrier.params.flor"),
     ({"terms": {"torque_effort": {"weight": 1e-4}}}, "reward.terms.torque_effort.weight"),
     ({"terms": {"success": {"weight": -250.0}}}, "reward.terms.success.weight"),
+    ({"terms": {"torque_effort": {"params": {"scale": 0.0}}}}, "reward.terms.torque_effort.params.scale"),
+    ({"terms": {"height_barrier": {"params": {"floor": True}}}}, "reward.terms.height_barrier.params.floor"),
 ])
 def test_bad_reward_config_refused(cfg, patch, needle):
     bad = OmegaConf.merge(OmegaConf.to_container(cfg.reward), patch)

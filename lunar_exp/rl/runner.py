@@ -148,7 +148,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             now = time.time()
             row = {"iteration": iteration, **stats,
                    "fps": data.numel() / max(now - t_prev, 1e-9),       # collection + update
-                   "fps_total": (frames - frames_at_start) / (now - t_start)}
+                   "fps_total": (frames - frames_at_start) / (now - t_start),
+                   "wall_time_s": now - t_start}          # since this process started
             t_prev = now
             row.update({f"train/{k}": v for k, v in summarize(finished).items()})
             row["train/recent_return"] = float(np.mean([e["return"] for e in recent])) if recent else None

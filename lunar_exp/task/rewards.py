@@ -135,8 +135,9 @@ def joint_velocity(ctx):
     return (ctx.joint_vel ** 2).sum(-1)
 
 
-def torque_effort(ctx):
-    return (ctx.torque ** 2).sum(-1)
+def torque_effort(ctx, scale: float = 1.0):
+    """sum (tau / scale)^2: scale 1 reads N m; the torque limit makes it a fraction."""
+    return ((ctx.torque / scale) ** 2).sum(-1)
 
 
 def action_smoothness(ctx):
@@ -208,14 +209,9 @@ class RewardFunction:
                         isinstance(default, float) and not _finite_number(v):
                     kind = "true or false" if isinstance(default, bool) else "a finite number"
                     raise ValueError(f"reward.terms.{name}.params.{p}={v!r}: must be {kind}")
+            if "scale" in params and params["scale"] <= 0:
+                raise ValueError(f"reward.terms.{name}.params.scale={params['scale']}: must be > 0")
             weight = float(weight)
-            for p, v in params.items():
-                default = inspect.signature(TERMS[name]).parameters[p].default
-                if isinstance(default, bool) and not isinstance(v, bool) or \
-                        isinstance(default, float) and (isinstance(v, bool) or not isinstance(v, (int, float))
-                                                        or not math.isfinite(v)):
-                    raise ValueError(f"reward.terms.{name}.params.{p}={v!r}: must be a "
-                                     f"{'bool' if isinstance(default, bool) else 'finite number'}")
             if name in BONUSES and weight < 0 or name not in BONUSES and weight > 0:
                 kind = "a bonus (>= 0)" if name in BONUSES else "a penalty (<= 0)"
                 raise ValueError(f"reward.terms.{name}.weight={weight}: must be {kind}")

@@ -1,0 +1,202 @@
+"""The headline result (issue 14): the paper's residual policy, trained by the default command
+over independent seeds, against the nominal posture, the classical impedance controller and
+the end-to-end variant, on the same fixed episodes.
+
+Trains `python -m lunar_exp.train seed=S [reward=end_to_end]` into runs/headline/<variant>_s<S>
+(skipped where checkpoints/final.pt exists: the study resumes), scores every final checkpoint
+and both baselines on 256 episodes of the randomized envelope and 64 of each of tc1-tc3
+(evaluation stream seed 0: the same episodes for every policy), and writes
+benchmarks/results/headline.{json,md,png}: per scenario the success rate, the median and the
+share within the limits of the episode peaks, mean +- std over seeds, and the issue's checks.
+
+Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
+       [--train-only | --no-train] [extra train overrides ...]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from learning import train_command  # noqa: E402
+
+from lunar_exp import jsonio  # noqa: E402
+from lunar_exp.config import compose  # noqa: E402
+from lunar_exp.evaluate import evaluate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "benchmarks" / "results"
+RUNS = ROOT / "runs" / "headline"
+SCENARIOS = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}
+BASELINES = ("nominal", "impedance")
+MARGIN = 0.25            # the learned median peak must be this far below both baselines'
+
+
+def run_dir(variant: str, seed: int) -> Path:
+    return RUNS / f"{variant}_s{seed}"
+
+
+def train(variant: str, seed: int, extra: list[str]) -> None:
+    d = run_dir(variant, seed)
+    if (d / "checkpoints" / "final.pt").is_file():
+        return
+    if d.exists():      # an interrupted run: never overwritten
+        raise SystemExit(f"{d}: an unfinished run; continue it (python -m lunar_exp.train "
+                         f"resume={d / 'checkpoints' / 'last.pt'}) or move it away")
+    over = [f"seed={seed}", *([] if variant == "paper" else [f"reward={variant}"]), *extra]
+    d.parent.mkdir(parents=True, exist_ok=True)
+    with open(d.parent / f"{d.name}.log", "w") as log:
+        subprocess.run([sys.executable, "-m", "lunar_exp.train", *over, f"hydra.run.dir={d}"],
+                       check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+
+
+def scored(name: str, scenario: str, over: list[str]) -> dict:
+    """eval.json of one policy on one scenario (cached under runs/headline/evals)."""
+    d = RUNS / "evals" / f"{name}_{scenario}"
+    if not (d / "eval.json").is_file():
+        cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
+                      config_name="evaluate")
+        evaluate(cfg, d)
+    return json.loads((d / "eval.json").read_text())
+
+
+def stats(result: dict, lim) -> dict:
+    eps = result["episodes"]
+    lin = np.array([e["peak_lin_acc"] for e in eps])
+    ang = np.array([e["peak_ang_acc"] for e in eps])
+    return {"success": float(np.mean([e["success"] for e in eps])),
+            "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang)),
+            "lin_within": float(np.mean(lin <= lim.lin_acc.limit)),
+            "ang_within": float(np.mean(ang <= lim.ang_acc.limit))}
+
+
+def checks(s: dict, baselines: dict) -> dict:
+    """The issue's must-shows for one seed on one scenario."""
+    ref = min(b["median_peak_lin"] for b in baselines.values())
+    return {"success >= 0.95": s["success"] >= 0.95,
+            "peak lin <= limit in >= 95 %": s["lin_within"] >= 0.95,
+            "peak ang <= limit in >= 99 %": s["ang_within"] >= 0.99,
+            f"median peak lin >= {MARGIN:.0%} below both baselines":
+                s["median_peak_lin"] <= (1 - MARGIN) * ref}
+
+
+def fmt(values: list[float], spec: str = "{:.2f}") -> str:
+    if len(values) == 1:
+        return spec.format(values[0])
+    return f"{spec.format(np.mean(values))} ± {spec.format(np.std(values, ddof=1))}"
+
+
+def curves(variants: dict, baselines: dict, png: Path, lim) -> None:
+    """Periodic evaluation (its fixed episodes) against wall-clock training time; the
+    baselines' values on the same first eval.episodes episodes of the envelope as lines."""
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    for variant, seeds in variants.items():
+        for seed, d in seeds.items():
+            rows = [json.loads(line) for line in open(d / "metrics.jsonl")]
+            ev = [r for r in rows if r.get("eval/success_rate") is not None and "wall_time_s" in r]
+            t = [r["wall_time_s"] / 60 for r in ev]
+            ax[0].plot(t, [r["eval/success_rate"] for r in ev], "o-", ms=3, label=f"{variant} seed {seed}")
+            ax[1].plot(t, [r["eval/peak_lin_acc"] for r in ev], "o-", ms=3, label=f"{variant} seed {seed}")
+    for (name, b), style in zip(baselines.items(), ("--", ":")):
+        ax[0].axhline(b["success"], color="k", ls=style, lw=1, label=name)
+        ax[1].axhline(b["mean_peak_lin"], color="k", ls=style, lw=1, label=name)
+    ax[1].axhline(lim.lin_acc.limit, color="r", lw=0.8, label="limit")
+    ax[0].set_title("success rate (periodic evaluation)")
+    ax[1].set_title("mean episode-peak linear acc (m/s^2)")
+    for a in ax:
+        a.set_xlabel("training wall-clock (min, 2 CPU cores)")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--variants", default="paper,end_to_end")
+    p.add_argument("--train-only", action="store_true")
+    p.add_argument("--no-train", action="store_true", help="score the runs that finished")
+    p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
+    args = p.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    variants = args.variants.split(",")
+    if not args.no_train:
+        for variant in variants:
+            for seed in seeds:
+                train(variant, seed, args.extra)
+    if args.train_only:
+        return
+    runs = {v: {s: run_dir(v, s) for s in seeds if (run_dir(v, s) / "checkpoints" / "final.pt").is_file()}
+            for v in variants}
+    cfg = compose([], config_name="evaluate")
+    lim = cfg.task.limits
+    table, result = [], {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
+    for scenario in SCENARIOS:
+        base = {b: stats(scored(b, scenario, [f"policy={b}"]), lim) for b in BASELINES}
+        result["baselines"][scenario] = base
+        for variant, seeds_dirs in runs.items():
+            per_seed = {s: stats(scored(f"{variant}_s{s}", scenario, [
+                "policy=checkpoint", f"checkpoint={d / 'checkpoints' / 'final.pt'}"]), lim)
+                for s, d in seeds_dirs.items()}
+            result["learned"].setdefault(variant, {})[scenario] = {
+                s: {**v, "checks": checks(v, base)} for s, v in per_seed.items()}
+    for variant, seeds_dirs in runs.items():
+        for s, d in seeds_dirs.items():
+            summary = json.loads((d / "summary.json").read_text())
+            result["runs"][f"{variant}_s{s}"] = {
+                "command": train_command(d), "frames": summary["frames"],
+                "wall_time_min": round(summary["wall_time_s"] / 60, 1)}
+    # the baselines on the periodic evaluation's own episodes, for the curves
+    n = int(cfg.eval.episodes)
+    first = {b: scored(b, "random", [f"policy={b}"])["episodes"][:n] for b in BASELINES}
+    curve_base = {b: {"success": float(np.mean([e["success"] for e in eps])),
+                      "mean_peak_lin": float(np.mean([e["peak_lin_acc"] for e in eps]))}
+                  for b, eps in first.items()}
+    curves(runs, curve_base, OUT / "headline.png", lim)
+
+    cols = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
+    head = ("| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
+            "median peak ang (rad/s^2) | peak ang <= 12 |")
+    table = [head, "|---" * 7 + "|"]
+    for scenario, episodes in SCENARIOS.items():
+        rows = {b: {c: [v[c]] for c in cols} for b, v in result["baselines"][scenario].items()}
+        for variant, per in result["learned"].items():
+            if per.get(scenario):
+                rows[f"{variant} ({len(per[scenario])} seeds)"] = {
+                    c: [v[c] for v in per[scenario].values()] for c in cols}
+        for name, r in rows.items():
+            table.append(f"| {scenario} ({episodes}) | {name} | " + " | ".join(fmt(r[c]) for c in cols) + " |")
+    verdicts = []
+    for variant, per in result["learned"].items():
+        for scenario, by_seed in per.items():
+            for s, v in by_seed.items():
+                failed = [k for k, ok in v["checks"].items() if not ok]
+                verdicts.append(f"* {variant} seed {s}, {scenario}: "
+                                + ("all checks pass" if not failed else "fails " + "; ".join(failed)))
+    training = [f"* `{k}`: `{v['command']}`, {v['frames']} frames, {v['wall_time_min']} min"
+                for k, v in result["runs"].items()]
+    md = ("# Headline: the learned residual against the nominal posture and the classical "
+          "controller\n\n`python benchmarks/headline.py` (all numbers below come from it). "
+          "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
+          "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
+          "seeds (final checkpoints); shares are of episodes.\n\n" + "\n".join(table)
+          + "\n\n## Checks (issue 14), per seed\n\n" + "\n".join(verdicts)
+          + "\n\n## Training\n\n" + "\n".join(training)
+          + "\n\n![periodic evaluation against wall-clock](headline.png)\n")
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "headline.json").write_text(jsonio.dumps(result, indent=2))
+    (OUT / "headline.md").write_text(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

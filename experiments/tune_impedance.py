@@ -1,0 +1,116 @@
+"""Tunes the classical baseline (policy=impedance, lunar_exp/rl/impedance.py) over the
+randomized envelope: a Latin hypercube over the gains' bounds, then Nelder-Mead from the best
+few, on fixed episodes of the "tune" seed stream (never the evaluation episodes).
+
+Objective (lower is better), over the episodes, with the task's limits:
+    mean(peak_lin) / lin_limit + 0.25 mean(peak_ang) / ang_limit + 4 (1 - success rate)
+the episode-peak linear acceleration first (the paper's criterion), the angular one as a
+tie-breaker, a failed landing worth four limits.
+
+Run: python experiments/tune_impedance.py [--evals 100] [--starts 32] [--episodes 32]
+Writes experiments/results/impedance_tuning.json; the gains go into conf/controller/impedance.yaml
+(tests/test_impedance.py checks that the two agree).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from common import RESULTS, latin_hypercube, nelder_mead
+
+from lunar_exp import jsonio
+from lunar_exp.config import compose
+from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
+from lunar_exp.rl.policies import evaluate_policy
+
+BOUNDS = {                                  # gain: (low, high)
+    "stiffness_scale": (0.5, 3.0),
+    "damping_scale": (0.2, 3.0),
+    "extension": (-0.05, 0.10),
+    "retraction": (0.0, 0.9),
+    "retraction_start": (0.5, 0.8),
+    "attitude_gain": (-1.0, 3.0),
+    "attitude_rate_gain": (-0.3, 0.6),
+}
+assert tuple(BOUNDS) == GAINS
+
+
+def gains_of(u: np.ndarray) -> dict:
+    u = np.clip(u, 0.0, 1.0)
+    return {k: round(lo + x * (hi - lo), 4) for x, (k, (lo, hi)) in zip(u, BOUNDS.items())}
+
+
+def score(episodes: list[dict], cfg) -> dict:
+    lim = cfg.task.limits
+    lin = np.array([e["peak_lin_acc"] for e in episodes])
+    ang = np.array([e["peak_ang_acc"] for e in episodes])
+    success = float(np.mean([e["success"] for e in episodes]))
+    objective = lin.mean() / lim.lin_acc.limit + 0.25 * ang.mean() / lim.ang_acc.limit \
+        + 4.0 * (1.0 - success)
+    return {"objective": float(objective), "success": success,
+            "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang))}
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--evals", type=int, default=100, help="evaluations in all")
+    p.add_argument("--starts", type=int, default=32, help="Latin-hypercube points")
+    p.add_argument("--refine", type=int, default=2, help="best points refined by Nelder-Mead")
+    p.add_argument("--episodes", type=int, default=32, help="envelope episodes per evaluation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=str(RESULTS / "impedance_tuning.json"))
+    args = p.parse_args()
+    cfg = compose(["policy=impedance", "scenario=random"], config_name="evaluate")
+    rand = scenario_randomization(cfg)
+    policy = ImpedancePolicy(cfg, cfg.controller)
+    history, t0 = [], time.time()
+
+    def evaluate(gains: dict) -> dict:
+        policy.set_gains(gains)
+        env = make_env(cfg, args.episodes, seed=args.seed, randomization=rand, purpose="tune")
+        try:
+            return score(evaluate_policy(env, policy, args.episodes, int(cfg.env.episode_steps)), cfg)
+        finally:
+            env.close()
+
+    def objective(u: np.ndarray) -> float:
+        gains = gains_of(u)
+        s = evaluate(gains)
+        # outside the bounds: the clipped point's score plus a quadratic wall
+        s["objective"] += 10.0 * float(np.sum(np.clip(u - 1, 0, None) ** 2 + np.clip(-u, 0, None) ** 2))
+        history.append({"gains": gains, **s})
+        if len(history) % 10 == 0:
+            best = min(h["objective"] for h in history)
+            print(f"eval {len(history)}: {s['objective']:.4f} best {best:.4f} "
+                  f"({time.time() - t0:.0f} s)", flush=True)
+        return s["objective"]
+
+    # The PD's own gains (zero residual: the nominal posture) is a start, and the reference.
+    identity = np.array([(v - lo) / (hi - lo) for v, (lo, hi) in zip(
+        (1.0, 1.0, 0.0, 0.0, 0.6, 0.0, 0.0), BOUNDS.values())])
+    nominal = evaluate(gains_of(identity))
+    points = [identity, *latin_hypercube(args.starts, len(BOUNDS), np.random.default_rng(args.seed))]
+    ranked = sorted(((objective(u), i, u) for i, u in enumerate(points)), key=lambda t: t[:2])
+    per_start = max(1, (args.evals - len(history)) // args.refine)
+    for _, _, u in ranked[:args.refine]:
+        nelder_mead(objective, u, per_start)
+    best = min(history, key=lambda h: h["objective"])
+    result = {
+        "objective": "mean(peak_lin)/lin_limit + 0.25 mean(peak_ang)/ang_limit + 4 (1 - success)",
+        "episodes": {"scenario": "random", "count": args.episodes, "seed": args.seed,
+                     "purpose": "tune"},
+        "budget": {"evaluations": len(history), "starts": args.starts, "refined": args.refine,
+                   "wall_s": round(time.time() - t0, 1)},
+        "bounds": BOUNDS, "nominal": nominal, "best": best,
+        "history": [{"objective": round(h["objective"], 4), **h["gains"]} for h in history],
+    }
+    with open(args.out, "w") as f:
+        f.write(jsonio.dumps(result, indent=2))
+    print(json.dumps({"nominal": nominal, "best": best}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

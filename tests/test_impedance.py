@@ -1,0 +1,119 @@
+"""The classical baseline (lunar_exp/rl/impedance.py): its law, its kinematics, and that the
+conf carries the gains its tuning found."""
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from lunar_exp.config import compose
+from lunar_exp.rl.impedance import GAINS, ImpedancePolicy, leg_jacobian
+from lunar_exp.sim import names as N
+from lunar_exp.task import observations as O
+
+ROOT = Path(__file__).resolve().parent.parent
+IDENTITY = {"stiffness_scale": 1.0, "damping_scale": 1.0, "extension": 0.0, "retraction": 0.0,
+            "retraction_start": 0.6, "attitude_gain": 0.0, "attitude_rate_gain": 0.0}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return compose(["policy=impedance"], config_name="evaluate")
+
+
+def _obs(rng, n=5, contact=1.0, clearance=0.4):
+    obs = torch.tensor(rng.normal(0.0, 0.05, (n, O.SIZE)), dtype=torch.float32)
+    obs[:, O.LAYOUT["foot_contact"]] = contact
+    obs[:, O.LAYOUT["clearance"]] = clearance
+    return obs
+
+
+def _pitch_slots():
+    return [N.JOINTS.index(f"{leg}_{k}") for leg in N.LEGS for k in ("hip_pitch", "knee_pitch")]
+
+
+def test_the_pd_s_own_gains_are_the_nominal_posture(cfg):
+    pol = ImpedancePolicy(cfg, IDENTITY)
+    assert torch.equal(pol.act(_obs(np.random.default_rng(0))), torch.zeros(5, N.N_JOINTS))
+
+
+def test_the_residual_shapes_the_pd_into_the_impedance(cfg):
+    """tau = Kp (Delta - dev) - Kd qd must equal rho Kp (-dev) - eta Kd qd (no extension)."""
+    rho, eta = 0.6, 1.8
+    pol = ImpedancePolicy(cfg, {**IDENTITY, "stiffness_scale": rho, "damping_scale": eta})
+    obs = _obs(np.random.default_rng(1))
+    delta = pol.act(obs) * math.radians(cfg.task.action.scale_deg)
+    o = O.split(obs)
+    kp, kd = cfg.robot.pd.kp, cfg.robot.pd.kd
+    s = _pitch_slots()
+    dev, qd = o["joint_pos"][:, s], o["joint_vel"][:, s]
+    torch.testing.assert_close(kp * (delta[:, s] - dev) - kd * qd, -rho * kp * dev - eta * kd * qd,
+                               rtol=1e-5, atol=1e-4)
+    assert torch.all(pol.act(obs)[:, [N.JOINTS.index(f"{leg}_hip_roll") for leg in N.LEGS]] == 0)
+
+
+def test_extension_lowers_each_foot_by_that_much(cfg):
+    """The pseudo-inverse of the measured Jacobian: 1 cm of extension moves every foot 1 cm
+    down in the body frame (first order), on the compiled robot."""
+    from lunar_exp.sim.model import build_model
+    from lunar_exp.sim.robot_params import nominal_posture
+
+    pol = ImpedancePolicy(cfg, {**IDENTITY, "extension": 0.01, "stiffness_scale": 1.0})
+    delta = pol.act(torch.zeros(1, O.SIZE))[0].numpy() * math.radians(cfg.task.action.scale_deg)
+    c = build_model(cfg)
+    data = mujoco.MjData(c.model)
+
+    def feet_z(q):
+        data.qpos[c.index.joint_qpos] = q
+        mujoco.mj_kinematics(c.model, data)
+        rot = data.xmat[c.index.torso].reshape(3, 3)
+        return ((data.site_xpos[c.index.foot_sites] - data.xpos[c.index.torso]) @ rot)[:, 2]
+
+    q = nominal_posture(cfg.robot)
+    np.testing.assert_allclose(feet_z(q + delta) - feet_z(q), -0.01, rtol=0.05)
+
+
+def test_leveling_extends_the_low_legs(cfg):
+    """Rolled left side up (roll > 0 lifts +y corners), pitched nose down (pitch > 0 lowers
+    +x corners): the low legs lengthen, the high ones shorten."""
+    pol = ImpedancePolicy(cfg, {**IDENTITY, "attitude_gain": 1.0})
+    jac, hips = leg_jacobian(cfg)
+    for axis, index in (("roll", 0), ("pitch", 1)):
+        obs = torch.zeros(1, O.SIZE)
+        obs[0, O.LAYOUT["foot_contact"]] = 1.0
+        obs[0, O.LAYOUT["roll_pitch"].start + index] = 0.05
+        delta = pol.act(obs)[0].numpy()
+        for leg, (x, y) in zip(N.LEGS, hips):
+            hip = delta[N.JOINTS.index(f"{leg}_hip_pitch")]
+            low = y < 0 if axis == "roll" else x > 0
+            # a negative hip-pitch change lowers the foot (jac > 0): the leg lengthens
+            assert (hip < 0) == low, (axis, leg, hip)
+        obs[0, O.LAYOUT["foot_contact"]] = 0.0          # in the air it does not level
+        assert torch.all(pol.act(obs) == 0)
+
+
+def test_retraction_starts_below_its_clearance(cfg):
+    pol = ImpedancePolicy(cfg, {**IDENTITY, "retraction": 0.5, "retraction_start": 0.6})
+    obs = torch.zeros(1, O.SIZE)
+    obs[0, O.LAYOUT["clearance"]] = 0.7
+    assert torch.all(pol.act(obs) == 0)
+    obs[0, O.LAYOUT["clearance"]] = 0.5                  # 0.1 m below the start: 5 cm shorter
+    short = pol.act(obs)
+    assert short[0, N.JOINTS.index("fl_hip_pitch")] > 0  # shortening raises the foot
+    torch.testing.assert_close(short, ImpedancePolicy(cfg, {**IDENTITY, "extension": -0.05}).act(
+        torch.zeros(1, O.SIZE)))
+
+
+def test_missing_gain_is_named(cfg):
+    with pytest.raises(ValueError, match="retraction"):
+        ImpedancePolicy(cfg, {k: v for k, v in IDENTITY.items() if k != "retraction"})
+
+
+def test_conf_carries_the_tuned_gains(cfg):
+    result = json.loads((ROOT / "experiments" / "results" / "impedance_tuning.json").read_text())
+    assert set(result["best"]["gains"]) == set(GAINS)
+    for k, v in result["best"]["gains"].items():
+        assert cfg.controller[k] == pytest.approx(v), k
