@@ -1,10 +1,12 @@
 """python -m lunar_exp.report RUN_DIR_OR_SWEEP_DIR... [--out DIR] [--include FILE.md ...]
+                            [--baselines nominal,impedance]
 
 Reads local run dirs (no wandb server needed): each run's run_info.json (Hydra choices, seed),
 metrics.jsonl and summary.json. Writes report.md with the comparison table of the reward
 variants (mean +- std over seeds of the last evaluation), learning curves (PNG) and links to
 each run's evaluation videos (videos/), followed by any included Markdown (test-condition
-tables, phase analysis)."""
+tables, phase analysis). With --baselines, the nominal posture and the classical controller
+are scored on the runs' own periodic-evaluation episodes and shown as rows beside them."""
 from __future__ import annotations
 
 import argparse
@@ -118,6 +120,38 @@ def comparison(runs) -> tuple[str, dict]:
     return "\n".join(table) + "\n", data
 
 
+def baseline_rows(runs, names) -> tuple[list[str], dict]:
+    """Table rows of baseline policies on the periodic evaluation's episodes of the first run
+    (its scenario, eval.seed and eval.episodes, with its task and reward): the lines the
+    learned variants are read against."""
+    from omegaconf import OmegaConf
+
+    from lunar_exp.config import compose
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.evaluate import load_policy
+    from lunar_exp.rl.policies import evaluate_policy
+    from lunar_exp.task.metrics import summarize
+
+    run_cfg = OmegaConf.load(runs[0]["dir"] / "config.yaml")
+    # a run from before a config group existed takes today's default for it
+    cfg = OmegaConf.merge(compose([], config_name="evaluate"), run_cfg)
+    rand = scenario_randomization(cfg)
+    rows, data = [], {}
+    for name in names:
+        cfg.policy = name
+        env = make_env(cfg, int(cfg.eval.episodes), seed=int(cfg.eval.seed), randomization=rand,
+                       purpose="eval")
+        summary = summarize(evaluate_policy(env, load_policy(cfg)[0], int(cfg.eval.episodes),
+                                            int(cfg.env.episode_steps)))
+        env.close()
+        d = {f"eval/{k}": v for k, v in summary.items()}
+        cells = [fmt.format(d[key]) if d.get(key) is not None else "-" for key, _, fmt in METRICS]
+        rows.append(f"| baseline: {name} | - | - | " + " | ".join(cells) + " |")
+        data[f"baseline: {name}"] = {key: {"mean": d[key], "std": 0.0, "n": 1}
+                                     for key, _, _ in METRICS if d.get(key) is not None}
+    return rows, data
+
+
 def curves(runs, png: Path):
     import matplotlib
 
@@ -179,7 +213,12 @@ def main(argv=None):
     p.add_argument("--out", default="report", help="output directory")
     p.add_argument("--title", default="Reward ablation")
     p.add_argument("--include", nargs="*", default=[], help="Markdown files appended to the report")
+    p.add_argument("--baselines", default="", help="comma-separated: nominal, impedance")
     args = p.parse_args(argv)
+    baselines = [b for b in args.baselines.split(",") if b]
+    for b in baselines:
+        if b not in ("nominal", "impedance"):
+            _refuse(f"--baselines {b}: allowed nominal, impedance")
     for path in args.paths:
         if not Path(path).is_dir():
             _refuse(f"{path}: no such directory")
@@ -194,6 +233,10 @@ def main(argv=None):
         _refuse(f"--out {out}: already holds a report; choose another directory")
     out.mkdir(parents=True, exist_ok=True)
     table, data = comparison(runs)
+    if baselines:
+        rows, base = baseline_rows(runs, baselines)
+        table += "\n".join(rows) + "\n"
+        data.update(base)
     curves(runs, out / "learning_curves.png")
     md = [f"# {args.title}\n", f"{len(runs)} runs from {', '.join(map(str, args.paths))}; "
           "each cell is the mean +- std over seeds of the run's last evaluation.\n", table,

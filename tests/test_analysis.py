@@ -132,3 +132,26 @@ def test_submitit_local_sweep_runs_jobs_as_subprocesses(tmp_path):
     infos = [json.loads((r / "run_info.json").read_text()) for r in runs]
     assert {i["seed"] for i in infos} == {0, 1}
     assert {i["group"] for i in infos} == {tmp_path.name}          # one wandb group per sweep
+
+
+def test_report_scores_the_baselines_on_the_runs_episodes(tmp_path):
+    from lunar_exp.evaluate import load_policy
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.report import main as report
+    from lunar_exp.rl.policies import evaluate_policy
+    from lunar_exp.task.metrics import summarize
+    from lunar_exp.train import run
+
+    cfg = compose(["+experiment=smoke", "wandb.mode=disabled", "algo.total_frames=512"])
+    run(cfg, tmp_path / "run", choices={"reward": "paper"}, progress=False)
+    out = report([str(tmp_path / "run"), "--out", str(tmp_path / "rep"),
+                  "--baselines", "nominal,impedance"])
+    data = json.loads((out / "report.json").read_text())
+    assert {"baseline: nominal", "baseline: impedance"} <= set(data)
+    # the nominal row is the nominal posture on the run's own evaluation episodes
+    ev = compose(["policy=nominal", "+experiment=smoke"], config_name="evaluate")
+    env = make_env(ev, ev.eval.episodes, seed=ev.eval.seed, randomization=scenario_randomization(ev),
+                   purpose="eval")
+    direct = summarize(evaluate_policy(env, load_policy(ev)[0], ev.eval.episodes, ev.env.episode_steps))
+    assert data["baseline: nominal"]["eval/return"]["mean"] == pytest.approx(direct["return"])
+    assert "| baseline: impedance | - | - |" in (out / "report.md").read_text()

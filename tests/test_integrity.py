@@ -221,7 +221,8 @@ def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint):
     cases = [([str(tmp_path / "nope")], "nope"), ([str(tmp_path / "done")], "no run dirs"),
              ([str(runs), "--include", str(tmp_path / "x.md")], "x.md"),
              ([str(runs), "--out", str(tmp_path / "done")], "already holds a report"),
-             ([str(runs), "--bogus"], "--bogus")]
+             ([str(runs), "--bogus"], "--bogus"),
+             ([str(runs), "--baselines", "nominal,pid"], "--baselines pid")]
     for argv, needle in cases:
         with pytest.raises(SystemExit) as e:
             report(argv)
