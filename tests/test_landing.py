@@ -89,6 +89,23 @@ def test_episode_is_exactly_400_control_steps(make_cfg):
     assert ts.discount == 1.0          # truncated, not terminated: GAE must bootstrap
 
 
+def test_without_success_termination_the_bonus_is_paid_once(make_cfg):
+    """task.success.terminate=false: the landing runs to the time limit, the success bonus is
+    paid at the step the window first holds, and the episode counts as a success."""
+    cfg = make_cfg(*TC1, "task.success.terminate=false")
+    env = make_composer_env(cfg, seed=0)
+    bonus = []
+    ts = env.reset()
+    while not ts.last():
+        ts = env.step(np.zeros(12))
+        bonus.append(env.task.result.terms["success"][0])
+    first = int(np.flatnonzero(bonus)[0])
+    assert len(bonus) == 400 and np.count_nonzero(bonus) == 1 and first < 300
+    assert bonus[first] == pytest.approx(cfg.reward.terms.success.weight)
+    info = env.task.result.info
+    assert info["success"][0] and info["cause"][0] == CAUSE["success"]
+
+
 def test_torchrl_env_specs_and_done_flags(make_cfg):
     env = ComposerLandingEnv(make_cfg(*TC1, "task.success.terminate=false"), seed=0)
     check_env_specs(env)

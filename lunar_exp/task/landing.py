@@ -95,6 +95,7 @@ class LandingLogic:
         self.prev_action = np.zeros((B, N.N_JOINTS))
         self.stable_steps = np.zeros(B, dtype=np.int64)
         self.touched = np.zeros(B, dtype=bool)
+        self.landed = np.zeros(B, dtype=bool)   # the success window has held this episode
         self.td_speed = np.zeros(B)       # |v_n| at first touchdown
         self.td_clearance = np.zeros(B)
         self.max_stroke = np.zeros(B)
@@ -131,6 +132,7 @@ class LandingLogic:
             getattr(self, name)[rows] = 0
         self.prev_action[rows] = 0.0
         self.touched[rows] = False
+        self.landed[rows] = False
         self.tilt[rows] = tilt
         self.rocks[rows] = rocks
         sig = extract(self.layout, sensordata[:, None], self.gravity)
@@ -207,11 +209,16 @@ class LandingLogic:
         buffered = S.buffering_sufficient(self.touched, self.max_stroke, self.td_speed,
                                           t.limits.lin_acc.limit, t.buffering.stroke_fraction,
                                           t.buffering.min_stroke)
-        succeeded = S.succeeded(self.stable_steps, self.window_steps, buffered, failed)
-        cause[succeeded] = CAUSE["success"]
+        # Success is an event, the first step the window holds (the bonus is paid once); the
+        # episode has landed from then on unless it fails (with success.terminate=false it
+        # runs on to the time limit).
+        succeeded = S.succeeded(self.stable_steps, self.window_steps, buffered, failed) & ~self.landed
+        self.landed |= succeeded
+        landed = self.landed & ~failed
+        cause[landed] = CAUSE["success"]
         terminated = failed | (succeeded & bool(t.success.terminate))
         truncated = (self.step_count >= self.episode_steps) & ~terminated
-        cause[truncated & ~succeeded] = CAUSE["time_limit"]
+        cause[truncated & ~landed] = CAUSE["time_limit"]
 
         a = np.clip(action, -1.0, 1.0)
         lim = t.limits
@@ -242,6 +249,6 @@ class LandingLogic:
             "compression": self.max_stroke.copy(), "roll": rpd[:, 0], "pitch": rpd[:, 1],
             "ang_vel_norm": np.linalg.norm(sig.ang_vel, axis=-1), "v_n": geo.v_n,
             "contact_count": contact.sum(-1), "phase": self.phase.copy(),
-            "cause": cause, "success": succeeded, "buffered": buffered,
+            "cause": cause, "success": landed, "buffered": buffered,
         }
         return StepResult(obs, reward, terms, terminated, truncated, info)
