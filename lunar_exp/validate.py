@@ -170,6 +170,9 @@ def check_checkpoint(path, cfg, key: str) -> None:
         ck = load(p, cfg)
     except CheckpointError as e:        # its message starts "checkpoint PATH: ..."
         raise ConfigError(str(e) if key == "checkpoint" else f"{key}: {e}") from None
+    if key == "resume" and ck.get("extra", {}).get("policy_only"):
+        raise ConfigError(f"resume={path}: a policy checkpoint (no optimizer state) cannot "
+                          "continue training; resume from the run's last.pt")
     if key == "resume":                 # resume builds the networks from this config
         for k in ("name", "hidden", "activation"):
             mine = OmegaConf.to_container(cfg.algo, resolve=True)[k]

@@ -12,6 +12,7 @@ import threading
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 
 from lunar_exp.config import compose
 from lunar_exp.rl import checkpoint as ckpt_io
@@ -427,3 +428,24 @@ def test_offline_run_makes_no_network_connection(tmp_path):
     assert list((tmp_path / "run" / "wandb").glob("offline-run-*"))
     assert seen == [], seen
     assert not log.exists(), log.read_text()
+
+
+def test_a_policy_checkpoint_evaluates_the_same_and_refuses_resume(monkeypatch, capsys, tmp_path,
+                                                                   checkpoint):
+    """policy_only drops the optimizer: the same actions from a smaller file; resume refused;
+    an existing file is never replaced."""
+    from lunar_exp.rl.checkpoint import CheckpointError, policy_only
+    from lunar_exp.rl.policies import checkpoint_policy
+    from lunar_exp.task import observations as O
+
+    shipped = policy_only(checkpoint, tmp_path / "policies" / "p.pt")
+    assert shipped.stat().st_size < 0.5 * checkpoint.stat().st_size
+    obs = torch.randn(7, O.SIZE)
+    acts = [checkpoint_policy(p)[1](TensorDict({"observation": obs}, [7]))["action"]
+            for p in (checkpoint, shipped)]
+    assert torch.equal(acts[0], acts[1])
+    with pytest.raises(CheckpointError, match="already exists"):
+        policy_only(checkpoint, shipped)
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.train",
+                     [*SMOKE, f"resume={shipped}"], tmp_path / "run")
+    _refused(code, err, "policy checkpoint", tmp_path / "run")

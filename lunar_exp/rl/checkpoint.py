@@ -141,3 +141,19 @@ def _select(tree: dict, key: str):
     for part in key.split("."):
         tree = tree.get(part) if isinstance(tree, dict) else None
     return tree
+
+
+def policy_only(src, dst) -> Path:
+    """Write src as a policy checkpoint at dst: the same file without the optimizer state (a
+    third of the size), for shipping a trained policy. It evaluates, exports and renders like
+    any checkpoint; resuming training from it is refused. An existing dst is never replaced."""
+    ckpt = load(src)
+    ckpt["state"] = {k: v for k, v in ckpt["state"].items() if k != "optimizer"}
+    ckpt["extra"] = {**ckpt.get("extra", {}), "policy_only": True, "source": str(src)}
+    dst = Path(dst)
+    if dst.exists():
+        raise CheckpointError(f"checkpoint {dst}: already exists; not replaced")
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    atomic_save(ckpt, dst)
+    return dst
+
