@@ -15,7 +15,10 @@ success:                                  # stability window (success table)
   min_clearance: 0.15                     # m
   contact_ratio: 0.75                     # >= 3 of 4 feet
   window: 0.9                             # s, held continuously
-  terminate: true                         # a successful landing ends the episode
+  terminate: false                        # true: a successful landing ends the episode. false
+                                          # (ours, by evidence: docs/formulation.md "Formulation
+                                          # by evidence"): the bonus is paid once, the episode
+                                          # runs on, so finishing sooner pays nothing
 buffering:                                # buffering sufficiency (docs/formulation.md)
   stroke_fraction: 0.5                    # of the stroke needed to stop v_td at the lin_acc limit
   min_stroke: 0.01                        # m, floor for very slow touchdowns
