@@ -134,7 +134,9 @@ def baseline_rows(runs, names) -> tuple[list[str], dict]:
 
     run_cfg = OmegaConf.load(runs[0]["dir"] / "config.yaml")
     # a run from before a config group existed takes today's default for it
-    cfg = OmegaConf.merge(compose([], config_name="evaluate"), run_cfg)
+    base = compose([], config_name="evaluate")
+    OmegaConf.set_struct(base, False)      # the run may carry keys the defaults lack (params)
+    cfg = OmegaConf.merge(base, run_cfg)
     rand = scenario_randomization(cfg)
     rows, data = [], {}
     for name in names:

@@ -68,7 +68,7 @@ def run_episode(env, action=None, max_steps=1000):
 
 
 def test_zero_residual_landing_tc1_touches_down_upright(make_cfg):
-    env = make_composer_env(make_cfg(*TC1), seed=0)
+    env = make_composer_env(make_cfg(*TC1, "task.success.terminate=true"), seed=0)
     ts, infos = run_episode(env)
     phases = [int(i["phase"][0]) for i in infos]
     assert phases[0] == 0 and 1 in phases and phases[-1] == 2         # all three phases
