@@ -9,8 +9,11 @@ and both baselines on 256 episodes of the randomized envelope and 64 of each of 
 benchmarks/results/headline.{json,md,png}: per scenario the success rate, the median and the
 share within the limits of the episode peaks, mean +- std over seeds, and the issue's checks.
 
+With --ship NAME, the paper variant's best seed (lowest median envelope peak among those with
+the highest success) goes to policies/NAME.pt as a policy checkpoint (no optimizer state).
+
 Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
-       [--train-only | --no-train] [extra train overrides ...]
+       [--train-only | --no-train] [--ship NAME] [extra train overrides ...]
 """
 from __future__ import annotations
 
@@ -125,6 +128,7 @@ def main():
     p.add_argument("--variants", default="paper,end_to_end")
     p.add_argument("--train-only", action="store_true")
     p.add_argument("--no-train", action="store_true", help="score the runs that finished")
+    p.add_argument("--ship", metavar="NAME", help="copy the best paper seed to policies/NAME.pt")
     p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
     args = p.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -192,6 +196,17 @@ def main():
           + "\n\n## Checks (issue 14), per seed\n\n" + "\n".join(verdicts)
           + "\n\n## Training\n\n" + "\n".join(training)
           + "\n\n![periodic evaluation against wall-clock](headline.png)\n")
+    if args.ship and result["learned"].get("paper", {}).get("random"):
+        from lunar_exp.rl.checkpoint import policy_only
+
+        env = result["learned"]["paper"]["random"]
+        best = min(env, key=lambda s: (-env[s]["success"], env[s]["median_peak_lin"]))
+        shipped = policy_only(runs["paper"][best] / "checkpoints" / "final.pt",
+                              ROOT / "policies" / f"{args.ship}.pt")
+        result["shipped"] = {"path": str(shipped.relative_to(ROOT)), "seed": best}
+        md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "
+               f"`python -m lunar_exp.evaluate checkpoint={shipped.relative_to(ROOT)} "
+               "scenario=tc3 episodes=64` reproduces its tc3 row.\n")
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "headline.json").write_text(jsonio.dumps(result, indent=2))
     (OUT / "headline.md").write_text(md)

@@ -1,13 +1,16 @@
 # The classical baseline (policy=impedance; lunar_exp/rl/impedance.py, docs/formulation.md
-# "Classical baseline"): joint impedance about an extended posture plus attitude leveling,
-# expressed through the same residual PD targets as the learned policy. Not in the paper:
-# tuned over the randomized envelope by experiments/tune_impedance.py (results:
-# experiments/results/impedance_tuning.json, which tests/test_impedance.py checks against).
+# "Classical baseline"): joint impedance about a shortened or lengthened posture, touchdown
+# velocity matching and attitude leveling, through the same residual PD targets as the
+# learned policy. Not in the paper: tuned over the randomized envelope by
+# experiments/tune_impedance.py (experiments/results/impedance_tuning.json: 99 evaluations of
+# 32 episodes; tests/test_impedance.py checks these values against it). The PD's own gains
+# (1, 1, 0, 0, -, 0, 0) are the nominal posture.
 name: impedance
-stiffness_scale: 1.0          # rho: the spring about the extended posture, x the PD's Kp
-damping_scale: 1.0            # eta: the damper, x the PD's Kd
-extension: 0.0                # m: every leg lengthened along the body's vertical
-retraction: 0.0               # beta: share of the body's descent below retraction_start by which
-retraction_start: 0.6         # m of clearance: every leg's target shortens (velocity matching)
-attitude_gain: 0.0            # m of leg extension per m of corner height error
-attitude_rate_gain: 0.0       # s: the same per m/s of corner height rate
+stiffness_scale: 2.4202       # rho: the spring, x the PD's Kp
+damping_scale: 1.9622         # eta: the damper, x the PD's Kd
+extension: -0.05              # m: every leg lengthened along the body's vertical (at its bound:
+                              # a shorter, stiffer leg)
+retraction: 0.3028            # beta: share of the body's descent below retraction_start by which
+retraction_start: 0.6085      # m of clearance: every leg's target shortens (velocity matching)
+attitude_gain: 2.5357         # m of leg extension per m of corner height error
+attitude_rate_gain: -0.1537   # s: the same per m/s of corner height rate
