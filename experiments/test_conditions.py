@@ -37,8 +37,8 @@ ROLE = {"tc1": "identification", "tc2": "held out", "tc3": "held out"}
 def load(policy: str, checkpoint: str | None):
     from lunar_exp.evaluate import load_policy
 
-    over = ["policy=nominal"] if policy == "nominal" else ["policy=checkpoint",
-                                                          f"checkpoint={checkpoint}"]
+    over = [f"policy={policy}"] if policy != "checkpoint" else ["policy=checkpoint",
+                                                                f"checkpoint={checkpoint}"]
     return load_policy(compose(over, config_name="evaluate"))[0]
 
 
@@ -73,7 +73,7 @@ def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--policy", choices=("nominal", "checkpoint"), default="nominal")
+    p.add_argument("--policy", choices=("nominal", "impedance", "checkpoint"), default="nominal")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))

@@ -1,4 +1,4 @@
-"""python -m lunar_exp.view checkpoint=PATH | policy=nominal  [scenario=tc3] [episode=0]
+"""python -m lunar_exp.view checkpoint=PATH | policy=nominal|impedance  [scenario=tc3] [episode=0]
 
 MuJoCo's interactive viewer (mujoco.viewer.launch_passive) on evaluation episode `episode`
 of the scenario, stepped by the policy on the reference stepper at real time. Keys of this
