@@ -165,6 +165,7 @@ def main():
     curve_base = {b: {"success": float(np.mean([e["success"] for e in eps])),
                       "mean_peak_lin": float(np.mean([e["peak_lin_acc"] for e in eps]))}
                   for b, eps in first.items()}
+    OUT.mkdir(parents=True, exist_ok=True)
     curves(runs, curve_base, OUT / "headline.png", lim)
 
     cols = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
@@ -179,6 +180,19 @@ def main():
                     c: [v[c] for v in per[scenario].values()] for c in cols}
         for name, r in rows.items():
             table.append(f"| {scenario} ({episodes}) | {name} | " + " | ".join(fmt(r[c]) for c in cols) + " |")
+    # The reward budget on the envelope: each term's mean sum per episode, per policy.
+    policies = {b: scored(b, "random", [f"policy={b}"])["summary"] for b in BASELINES}
+    for variant, seeds_dirs in runs.items():
+        for s, d in seeds_dirs.items():
+            policies[f"{variant} s{s}"] = scored(f"{variant}_s{s}", "random", [
+                "policy=checkpoint", f"checkpoint={d / 'checkpoints' / 'final.pt'}"])["summary"]
+    terms = sorted(k for k in next(iter(policies.values())) if k.startswith("terms/"))
+    budget = ["| reward term (per episode) | " + " | ".join(policies) + " |",
+              "|---" * (len(policies) + 1) + "|"]
+    for t in [*terms, "return"]:
+        budget.append(f"| {t.removeprefix('terms/')} | " + " | ".join(
+            f"{p[t]:.1f}" for p in policies.values()) + " |")
+    result["budget_random"] = {name: {t: p[t] for t in [*terms, "return"]} for name, p in policies.items()}
     verdicts = []
     for variant, per in result["learned"].items():
         for scenario, by_seed in per.items():
@@ -194,6 +208,8 @@ def main():
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
           "seeds (final checkpoints); shares are of episodes.\n\n" + "\n".join(table)
           + "\n\n## Checks (issue 14), per seed\n\n" + "\n".join(verdicts)
+          + "\n\n## Reward budget on the envelope (mean per-episode sum of each term)\n\n"
+          + "\n".join(budget)
           + "\n\n## Training\n\n" + "\n".join(training)
           + "\n\n![periodic evaluation against wall-clock](headline.png)\n")
     if args.ship and result["learned"].get("paper", {}).get("random"):
@@ -207,7 +223,6 @@ def main():
         md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "
                f"`python -m lunar_exp.evaluate checkpoint={shipped.relative_to(ROOT)} "
                "scenario=tc3 episodes=64` reproduces its tc3 row.\n")
-    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "headline.json").write_text(jsonio.dumps(result, indent=2))
     (OUT / "headline.md").write_text(md)
     print(md)
