@@ -35,3 +35,18 @@ def nelder_mead(objective, u: np.ndarray, budget: int) -> None:
     minimize(objective, u, method="Nelder-Mead",
              options={"maxfev": budget, "initial_simplex": np.array(simplex),
                       "xatol": 1e-3, "fatol": 1e-5})
+
+
+def sweep(axes: list[str], seeds: str, frames: int, launcher: str, sweep_dir: str,
+          overrides: list[str]) -> None:
+    """One Hydra multirun of lunar_exp.train over `axes` x seeds at a frame budget, without
+    periodic checkpoints, one thread per job (joblib: two jobs at a time on 2 cores)."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "lunar_exp.train", "-m", *axes, f"seed={seeds}",
+           f"algo.total_frames={frames}", "checkpoint.every=0", "threads=1",
+           f"hydra/launcher={launcher}", f"hydra.sweep.dir={sweep_dir}", *overrides]
+    if launcher == "joblib":
+        cmd.append("hydra.launcher.n_jobs=2")
+    subprocess.run(cmd, check=True, cwd=ROOT)

@@ -12,10 +12,8 @@ Writes experiments/results/formulation_ablation/report.md and learning_curves.pn
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 
-from common import RESULTS, ROOT
+from common import RESULTS, ROOT, sweep
 
 from lunar_exp.report import main as report
 
@@ -31,15 +29,10 @@ def main():
     p.add_argument("--sweep-dir", default=str(ROOT / "multirun" / "formulation_ablation"))
     p.add_argument("extra", nargs="*", help="more overrides")
     args = p.parse_args()
-    cmd = [sys.executable, "-m", "lunar_exp.train", "-m", *AXES, f"seed={args.seeds}",
-           f"algo.total_frames={args.frames}", "eval.every=50", "eval.episodes=32",
-           "eval.video_every=0", "checkpoint.every=0", "threads=1",
-           f"hydra/launcher={args.launcher}", f"hydra.sweep.dir={args.sweep_dir}", *args.extra]
-    if args.launcher == "joblib":
-        cmd.append("hydra.launcher.n_jobs=2")
-    subprocess.run(cmd, check=True, cwd=ROOT)
+    sweep(list(AXES), args.seeds, args.frames, args.launcher, args.sweep_dir,
+          ["eval.every=50", "eval.episodes=32", "eval.video_every=0", *args.extra])
     report([args.sweep_dir, "--out", str(RESULTS / "formulation_ablation"),
-            "--title", f"Formulation ablation (seeds {args.seeds}; {args.frames} frames)"])
+            "--baselines", "nominal,impedance", "--title", f"Formulation ablation (seeds {args.seeds}; {args.frames} frames)"])
 
 
 if __name__ == "__main__":

@@ -9,10 +9,8 @@ Writes experiments/results/ablation/report.md and learning_curves.png.
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 
-from common import RESULTS, ROOT
+from common import RESULTS, ROOT, sweep
 
 from lunar_exp.report import main as report
 
@@ -26,13 +24,8 @@ def main():
     p.add_argument("--sweep-dir", default=str(ROOT / "multirun" / "reward_ablation"))
     p.add_argument("extra", nargs="*", help="more overrides, e.g. +experiment=tc3")
     args = p.parse_args()
-    cmd = [sys.executable, "-m", "lunar_exp.train", "-m", f"reward={args.variants}",
-           f"seed={args.seeds}", f"algo.total_frames={args.frames}", "eval.every=10",
-           "checkpoint.every=0", "threads=1", f"hydra/launcher={args.launcher}",
-           f"hydra.sweep.dir={args.sweep_dir}", *args.extra]
-    if args.launcher == "joblib":
-        cmd.append("hydra.launcher.n_jobs=2")
-    subprocess.run(cmd, check=True, cwd=ROOT)
+    sweep([f"reward={args.variants}"], args.seeds, args.frames, args.launcher, args.sweep_dir,
+          ["eval.every=10", *args.extra])
     report([args.sweep_dir, "--out", str(RESULTS / "ablation"),
             "--title", f"Reward ablation ({args.variants}; seeds {args.seeds}; {args.frames} frames)"])
 
