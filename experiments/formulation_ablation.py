@@ -32,7 +32,8 @@ def main():
     sweep(list(AXES), args.seeds, args.frames, args.launcher, args.sweep_dir,
           ["eval.every=50", "eval.episodes=32", "eval.video_every=0", *args.extra])
     report([args.sweep_dir, "--out", str(RESULTS / "formulation_ablation"),
-            "--baselines", "nominal,impedance", "--title", f"Formulation ablation (seeds {args.seeds}; {args.frames} frames)"])
+            "--baselines", "nominal,impedance",
+            "--title", f"Formulation ablation (seeds {args.seeds}; {args.frames} frames)"])
 
 
 if __name__ == "__main__":
