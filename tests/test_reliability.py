@@ -17,7 +17,7 @@ from lunar_exp.train import run
 from lunar_exp.validate import ConfigError
 
 TINY = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total_frames=1024"]
-VOLATILE = ("fps", "fps_total")
+VOLATILE = ("fps", "fps_total", "wall_time_s")
 
 
 def test_same_seed_same_metrics(tmp_path):
