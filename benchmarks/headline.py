@@ -143,14 +143,19 @@ def main():
             for v in variants}
     cfg = compose([], config_name="evaluate")
     lim = cfg.task.limits
-    table, result = [], {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
+    # Every policy's eval.json on every scenario, read once: name -> scenario -> result.
+    overrides = {b: [f"policy={b}"] for b in BASELINES}
+    for variant, seeds_dirs in runs.items():
+        for s, d in seeds_dirs.items():
+            overrides[f"{variant}_s{s}"] = ["policy=checkpoint",
+                                            f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
+    evals = {name: {sc: scored(name, sc, over) for sc in SCENARIOS} for name, over in overrides.items()}
+    result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:
-        base = {b: stats(scored(b, scenario, [f"policy={b}"]), lim) for b in BASELINES}
+        base = {b: stats(evals[b][scenario], lim) for b in BASELINES}
         result["baselines"][scenario] = base
         for variant, seeds_dirs in runs.items():
-            per_seed = {s: stats(scored(f"{variant}_s{s}", scenario, [
-                "policy=checkpoint", f"checkpoint={d / 'checkpoints' / 'final.pt'}"]), lim)
-                for s, d in seeds_dirs.items()}
+            per_seed = {s: stats(evals[f"{variant}_s{s}"][scenario], lim) for s in seeds_dirs}
             result["learned"].setdefault(variant, {})[scenario] = {
                 s: {**v, "checks": checks(v, base)} for s, v in per_seed.items()}
     for variant, seeds_dirs in runs.items():
@@ -161,7 +166,7 @@ def main():
                 "wall_time_min": round(summary["wall_time_s"] / 60, 1)}
     # the baselines on the periodic evaluation's own episodes, for the curves
     n = int(cfg.eval.episodes)
-    first = {b: scored(b, "random", [f"policy={b}"])["episodes"][:n] for b in BASELINES}
+    first = {b: evals[b]["random"]["episodes"][:n] for b in BASELINES}
     curve_base = {b: {"success": float(np.mean([e["success"] for e in eps])),
                       "mean_peak_lin": float(np.mean([e["peak_lin_acc"] for e in eps]))}
                   for b, eps in first.items()}
@@ -181,11 +186,7 @@ def main():
         for name, r in rows.items():
             table.append(f"| {scenario} ({episodes}) | {name} | " + " | ".join(fmt(r[c]) for c in cols) + " |")
     # The reward budget on the envelope: each term's mean sum per episode, per policy.
-    policies = {b: scored(b, "random", [f"policy={b}"])["summary"] for b in BASELINES}
-    for variant, seeds_dirs in runs.items():
-        for s, d in seeds_dirs.items():
-            policies[f"{variant} s{s}"] = scored(f"{variant}_s{s}", "random", [
-                "policy=checkpoint", f"checkpoint={d / 'checkpoints' / 'final.pt'}"])["summary"]
+    policies = {name.replace("_s", " s"): e["random"]["summary"] for name, e in evals.items()}
     terms = sorted(k for k in next(iter(policies.values())) if k.startswith("terms/"))
     budget = ["| reward term (per episode) | " + " | ".join(policies) + " |",
               "|---" * (len(policies) + 1) + "|"]
