@@ -63,6 +63,31 @@ class StepResult:
     info: dict               # DIAGNOSTICS
 
 
+BASES = ("nominal", "impedance")
+
+
+def base_controller(cfg):
+    """task.action.base -> None (the policy's action about the nominal posture, the paper's
+    residual) or a function observation (B, D) -> action (B, 12) that the policy's action is
+    added to (impedance: the classical controller of conf/controller, a residual policy on a
+    classical one; docs/formulation.md "Residual base")."""
+    base = cfg.task.action.get("base", "nominal")
+    if base == "nominal":
+        return None
+    if base != "impedance":
+        raise ValueError(f"task.action.base={base!r}: allowed {list(BASES)}")
+    import torch
+
+    from lunar_exp.rl.impedance import ImpedancePolicy   # the same law as policy=impedance
+
+    law = ImpedancePolicy(cfg, cfg.controller)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return law.act(torch.from_numpy(obs)).numpy().astype(np.float64)
+    return act
+
+
 class LandingLogic:
     def __init__(self, cfg, layout: SensorLayout, batch: int):
         # Plain attribute copies of the config read in the hot path: OmegaConf attribute
@@ -84,6 +109,7 @@ class LandingLogic:
         k = cfg.env.protrusions.max_count
         self.tilt = np.tile(np.eye(3), (batch, 1, 1))
         self.rocks = np.zeros((batch, k, 4))
+        self.base = base_controller(cfg)
         self._alloc()
 
     # ---- state -------------------------------------------------------------------------
@@ -102,6 +128,7 @@ class LandingLogic:
         self.phase = np.zeros(B, dtype=np.int64)
         self.min_clearance = np.full(B, np.inf)
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
+        self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what the base controller reads
 
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
@@ -115,6 +142,8 @@ class LandingLogic:
             raise ValueError(f"action: non-finite values in env rows {rows}; actions must be "
                              "finite numbers in [-1, 1]")
         a = np.clip(action, -1.0, 1.0)
+        if self.base is not None:   # the policy's action is a residual about the controller's
+            a = np.clip(a + self.base(self.last_obs), -1.0, 1.0)
         act = self.task_cfg.action
         if act.residual:
             q = self.q_nom + math.radians(act.scale_deg) * a
@@ -160,10 +189,12 @@ class LandingLogic:
         if self.task_cfg.observation.frame == "world":
             # Ablation: the same quantities in the world frame (no terrain awareness).
             geo = G.world_geometry(geo, sig.pos, sig.lin_vel, self.body_size)
-        return O.observe(O.ObservationContext(
+        obs = O.observe(O.ObservationContext(
             geo=geo, sig=sig, joint_dev=sig.joint_pos - self.q_nom, contact=self._contact(sig),
             step_force=self.step_force[rows], peak_lin_acc=self.peak_lin[rows],
             peak_ang_acc=self.peak_ang[rows]))
+        self.last_obs[rows] = obs
+        return obs
 
     def _touchdown(self, sig: Signals, geo: G.Geometry):
         """Touchdown bookkeeping: first-contact speed and clearance, leg stroke since, the
