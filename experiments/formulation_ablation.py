@@ -1,13 +1,16 @@
-"""The formulation ablation of issue 14 (docs/formulation.md, "Formulation decided by
-evidence"): which of our choices decide between a soft landing and a fast one. Two axes, full
-factorial, over seeds, as one Hydra multirun (joblib: two local jobs at a time; the same sweep
-runs on Slurm with hydra/launcher=lunar_slurm), then the local report:
+"""The formulation ablations of issue 14 (docs/formulation.md, "Formulation by evidence"):
+which of our choices decide between a soft landing and a hard or fast one. Each study is a
+full factorial over seeds, one Hydra multirun (joblib: two local jobs at a time; the same sweep
+runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
 
-  task.success.terminate                      true (a success ends the episode) | false
-  reward.terms.torque_effort.params.scale     1 (torques in N m) | the torque limit (fraction)
+  termination  task.success.terminate                   true (a success ends the episode) | false
+               reward.terms.torque_effort.params.scale  1 (torques in N m) | the torque limit
+  peaks        reward                                   paper | peak_led (conf/reward/peak_led.yaml)
+               task.action.base                         nominal | impedance (a residual about
+                                                        the classical controller)
 
-Run: python experiments/formulation_ablation.py [--seeds 0,1] [--frames 200000]
-Writes experiments/results/formulation_ablation/report.md and learning_curves.png.
+Run: python experiments/formulation_ablation.py --study peaks [--seeds 0,1] [--frames 300000]
+Writes experiments/results/<study dir>/report.md and learning_curves.png.
 """
 from __future__ import annotations
 
@@ -17,23 +20,33 @@ from common import RESULTS, ROOT, sweep
 
 from lunar_exp.report import main as report
 
-AXES = ("task.success.terminate=true,false",
-        "+reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}")
+STUDIES = {   # name -> (axes, results dir, default frames)
+    "termination": (("task.success.terminate=true,false",
+                     "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}"),
+                    "formulation_ablation", 200_000),
+    "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance"),
+              "peak_ablation", 300_000),
+}
 
 
 def main():
     p = argparse.ArgumentParser()
+    p.add_argument("--study", choices=sorted(STUDIES), default="peaks")
     p.add_argument("--seeds", default="0,1")
-    p.add_argument("--frames", type=int, default=200_000)
+    p.add_argument("--frames", type=int, help="per run (default: the study's)")
     p.add_argument("--launcher", default="joblib")
-    p.add_argument("--sweep-dir", default=str(ROOT / "multirun" / "formulation_ablation"))
+    p.add_argument("--sweep-dir", help="default: multirun/<results dir>")
+    p.add_argument("--report-only", action="store_true", help="report an existing sweep dir")
     p.add_argument("extra", nargs="*", help="more overrides")
     args = p.parse_args()
-    sweep(list(AXES), args.seeds, args.frames, args.launcher, args.sweep_dir,
-          ["eval.every=50", "eval.episodes=32", "eval.video_every=0", *args.extra])
-    report([args.sweep_dir, "--out", str(RESULTS / "formulation_ablation"),
-            "--baselines", "nominal,impedance",
-            "--title", f"Formulation ablation (seeds {args.seeds}; {args.frames} frames)"])
+    axes, name, frames = STUDIES[args.study]
+    frames = args.frames or frames
+    sweep_dir = args.sweep_dir or str(ROOT / "multirun" / name)
+    if not args.report_only:
+        sweep(list(axes), args.seeds, frames, args.launcher, sweep_dir,
+              ["eval.every=50", "eval.episodes=32", "eval.video_every=0", *args.extra])
+    report([sweep_dir, "--out", str(RESULTS / name), "--baselines", "nominal,impedance",
+            "--title", f"Formulation ablation, {args.study} (seeds {args.seeds}; {frames} frames)"])
 
 
 if __name__ == "__main__":

@@ -117,3 +117,37 @@ def test_conf_carries_the_tuned_gains(cfg):
     assert set(result["best"]["gains"]) == set(GAINS)
     for k, v in result["best"]["gains"].items():
         assert cfg.controller[k] == pytest.approx(v), k
+
+
+def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
+    """task.action.base=impedance: the env adds the controller's action to the policy's, so a
+    zero policy lands exactly as policy=impedance does on the nominal base."""
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.policies import NominalPolicy, evaluate_policy
+
+    based = compose(["policy=nominal", "task.action.base=impedance"], config_name="evaluate")
+    runs = []
+    for c, policy in ((cfg, ImpedancePolicy(cfg, cfg.controller)), (based, NominalPolicy())):
+        env = make_env(c, 2, seed=3, randomization=scenario_randomization(c), purpose="tune")
+        try:
+            runs.append(evaluate_policy(env, policy, 2, 400))
+        finally:
+            env.close()
+    imp, zero = runs
+    assert [e["peak_lin_acc"] for e in imp] == [e["peak_lin_acc"] for e in zero]
+    assert [e["return"] for e in imp] == [e["return"] for e in zero]
+    nominal = compose(["policy=nominal"], config_name="evaluate")
+    env = make_env(nominal, 2, seed=3, randomization=scenario_randomization(nominal), purpose="tune")
+    try:
+        assert [e["peak_lin_acc"] for e in evaluate_policy(env, NominalPolicy(), 2, 400)] != \
+            [e["peak_lin_acc"] for e in imp]
+    finally:
+        env.close()
+
+
+def test_an_unknown_base_is_named(cfg):
+    from lunar_exp.task.landing import base_controller
+
+    bad = compose(["task.action.base=pid"], config_name="evaluate")
+    with pytest.raises(ValueError, match="task.action.base"):
+        base_controller(bad)

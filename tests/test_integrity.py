@@ -185,6 +185,7 @@ MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),
            (["task.observation.frame=world"], "task.observation.frame"),
            (["task.action.scale_deg=5"], "task.action.scale_deg"),
            (["task.action.residual=false"], "task.action.residual"),
+           (["task.action.base=impedance"], "task.action.base"),
            (["env.control_timestep=0.04"], "env.control_timestep")]
 
 

@@ -88,6 +88,14 @@ def test_quadratic_barrier_variant(cfg):
     assert parts["lin_acc_barrier"][0] == pytest.approx(-50.0 * 0.25)
 
 
+@pytest.mark.parametrize("span, u", [("abort", (3.0 - 2.0) / (10.2 - 2.0)), ("limit", 0.5)])
+def test_barrier_span_sets_its_unit(cfg, span, u):
+    """u = excess over the limit in units of the span: abort - limit, or the limit itself."""
+    patched = OmegaConf.merge(cfg.reward, {"terms": {"lin_acc_barrier": {"params": {"span": span}}}})
+    _, parts = RewardFunction(patched, 0.02)(ctx(step_lin_acc=np.array([3.0])))
+    assert parts["lin_acc_barrier"][0] == pytest.approx(-50.0 * -math.log(1 - u))
+
+
 def test_contact_gate_scales_stabilization_terms(cfg):
     fn = paper_terms(cfg)
     half = np.array([[True, True, False, False]])
@@ -112,6 +120,7 @@ def test_dt_scaling_applies_to_dense_terms_only(cfg):
     ({"terms": {"success": {"weight": -250.0}}}, "reward.terms.success.weight"),
     ({"terms": {"torque_effort": {"params": {"scale": 0.0}}}}, "reward.terms.torque_effort.params.scale"),
     ({"terms": {"height_barrier": {"params": {"floor": True}}}}, "reward.terms.height_barrier.params.floor"),
+    ({"terms": {"lin_acc_barrier": {"params": {"span": "stroke"}}}}, "reward.terms.lin_acc_barrier.params.span"),
 ])
 def test_bad_reward_config_refused(cfg, patch, needle):
     bad = OmegaConf.merge(OmegaConf.to_container(cfg.reward), patch)

@@ -7,8 +7,8 @@
 dt_scaled: false
 terms:
   alive:                {weight: -0.01}
-  lin_acc_barrier:      {weight: -50.0, params: {shape: log, cap: 0.99}}
-  ang_acc_barrier:      {weight: -5.0, params: {shape: log, cap: 0.99}}
+  lin_acc_barrier:      {weight: -50.0, params: {shape: log, cap: 0.99, span: abort}}
+  ang_acc_barrier:      {weight: -5.0, params: {shape: log, cap: 0.99, span: abort}}
   step_peak_lin_acc:    {weight: -0.002}
   step_peak_ang_acc:    {weight: -0.001}
   peak_growth_lin:      {weight: -0.05}
@@ -22,7 +22,7 @@ terms:
   height_barrier:       {weight: -350.0, params: {floor: 0.15}}
   joint_deviation:      {weight: -0.50}
   joint_velocity:       {weight: -0.03}
-  torque_effort:        {weight: -1.0e-4}
+  torque_effort:        {weight: -1.0e-4, params: {scale: 1.0}}   # 1: N m
   action_smoothness:    {weight: -1.0e-3}
   contact_ratio:        {weight: 0.15}
   normal_force_variance: {weight: -1.0e-4}

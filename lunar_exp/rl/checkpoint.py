@@ -22,8 +22,10 @@ READABLE = (1, 2)
 # What gives a policy's numbers their meaning besides the robot: a checkpoint is refused under
 # other values of these (observation frame and contact threshold, action mapping, timing).
 MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
-           "task.action.residual", "task.action.scale_deg", "env.control_timestep",
-           "env.physics_timestep")
+           "task.action.residual", "task.action.scale_deg", "task.action.base",
+           "env.control_timestep", "env.physics_timestep")
+# The value a checkpoint from before a key existed was trained with.
+MEANING_DEFAULTS = {"task.action.base": "nominal"}
 
 
 def git_revision() -> str:
@@ -128,8 +130,12 @@ def load(path, cfg=None) -> dict:
         raise CheckpointError(f"checkpoint {path}: trained on another robot config "
                               "(robot.* differs); use the checkpoint's own config")
     if cfg is not None:
-        for key in MEANING:
+        # A residual about the classical controller means something only with its gains.
+        based = _select(ckpt["config"], "task.action.base") == "impedance"
+        for key in MEANING + (("controller",) if based else ()):
             mine, theirs = OmegaConf.select(cfg, key), _select(ckpt["config"], key)
+            if theirs is None:
+                theirs = MEANING_DEFAULTS.get(key)
             mine = OmegaConf.to_container(mine, resolve=True) if OmegaConf.is_config(mine) else mine
             if mine != theirs:
                 raise CheckpointError(f"checkpoint {path}: trained with {key}={theirs}, this "

@@ -143,7 +143,7 @@ class LandingLogic:
                              "finite numbers in [-1, 1]")
         a = np.clip(action, -1.0, 1.0)
         if self.base is not None:   # the policy's action is a residual about the controller's
-            a = np.clip(a + self.base(self.last_obs), -1.0, 1.0)
+            a = self.applied = np.clip(a + self.base(self.last_obs), -1.0, 1.0)
         act = self.task_cfg.action
         if act.residual:
             q = self.q_nom + math.radians(act.scale_deg) * a
@@ -251,7 +251,9 @@ class LandingLogic:
         truncated = (self.step_count >= self.episode_steps) & ~terminated
         cause[truncated & ~landed] = CAUSE["time_limit"]
 
-        a = np.clip(action, -1.0, 1.0)
+        # The rewards read the action as applied: with a base controller, its sum with the
+        # policy's (the same landing is rewarded the same, whichever part commanded it).
+        a = self.applied if self.base is not None else np.clip(action, -1.0, 1.0)
         lim = t.limits
         ctx = StepContext(
             step_lin_acc=step_lin, step_ang_acc=step_ang, peak_lin_growth=growth_lin,

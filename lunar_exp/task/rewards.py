@@ -59,11 +59,17 @@ def _gate(ctx: StepContext, gated: bool) -> np.ndarray:
 BARRIER_SHAPES = ("log", "quadratic")
 
 
-def _barrier(x, limit, abort, shape, cap):
-    """0 below the limit, rising to the abort threshold. With u = (x - limit)/(abort - limit):
-    log: -log(1 - min(u, cap)), the interior-point barrier (slope 1 right at the limit, large
-    near the abort); quadratic: min(u, 1)^2 (flat at the limit)."""
-    u = np.clip((x - limit) / (abort - limit), 0.0, None)
+BARRIER_SPANS = ("abort", "limit")
+
+
+def _barrier(x, limit, abort, shape, cap, span):
+    """0 below the limit, rising above it. With u = (x - limit)/s, the excess in units of the
+    span s (abort: s = abort - limit, u = 1 at the abort; limit: s = limit, u = 1 at twice
+    the limit): log: -log(1 - min(u, cap)), the interior-point barrier (slope 1 right at the
+    limit, large as u nears 1); quadratic: min(u, 1)^2 (flat at the limit)."""
+    if span not in BARRIER_SPANS:
+        raise ValueError(f"barrier span {span!r}: allowed {BARRIER_SPANS}")
+    u = np.clip((x - limit) / ((abort if span == "abort" else 2 * limit) - limit), 0.0, None)
     if shape == "log":
         return -np.log1p(-np.minimum(u, cap))
     if shape == "quadratic":
@@ -75,12 +81,12 @@ def alive(ctx):
     return np.ones_like(ctx.v_n)
 
 
-def lin_acc_barrier(ctx, shape: str = "log", cap: float = 0.99):
-    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort, shape, cap)
+def lin_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort"):
+    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort, shape, cap, span)
 
 
-def ang_acc_barrier(ctx, shape: str = "log", cap: float = 0.99):
-    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort, shape, cap)
+def ang_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort"):
+    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort, shape, cap, span)
 
 
 def step_peak_lin_acc(ctx):
@@ -199,6 +205,9 @@ class RewardFunction:
             if params.get("shape", "log") not in BARRIER_SHAPES:
                 raise ValueError(f"reward.terms.{name}.params.shape={params['shape']!r}: "
                                  f"allowed {list(BARRIER_SHAPES)}")
+            if params.get("span", "abort") not in BARRIER_SPANS:
+                raise ValueError(f"reward.terms.{name}.params.span={params['span']!r}: "
+                                 f"allowed {list(BARRIER_SPANS)}")
             weight = entry.get("weight")
             if not _finite_number(weight):
                 raise ValueError(f"reward.terms.{name}.weight={weight!r}: must be a finite number")
