@@ -23,6 +23,21 @@ MAX_BATCH = 64
 BASELINES = ("nominal", "impedance")     # policies that need no checkpoint
 
 
+def policy_config(cfg, which: str | None = None):
+    """The config `which` (default: the config's policy) runs under: the baselines are defined
+    about the nominal posture, so they run with task.action.base=nominal whatever the config
+    says (a checkpoint runs on the base it was trained on: rl.checkpoint refuses another)."""
+    from omegaconf import open_dict
+
+    which = which or cfg.policy
+    if which not in BASELINES or cfg.task.action.get("base", "nominal") == "nominal":
+        return cfg
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.task.action.base = "nominal"
+    return cfg
+
+
 def load_policy(cfg, which: str | None = None):
     """-> (policy module, description) of `which` ("nominal", "impedance" or a checkpoint
     path; default: the config's policy)."""
@@ -47,8 +62,9 @@ def media(cfg, policy, desc: str, rand, out_dir: Path, first_episode: dict) -> s
     from lunar_exp.analysis.record import record_episode
     from lunar_exp.video.clip import limits_of
 
-    def record(pol, i):
-        return record_episode(cfg, pol, rand, seed=cfg.seed, purpose="eval", stream=i)
+    def record(pol, i, which=None):
+        return record_episode(policy_config(cfg, which), pol, rand, seed=cfg.seed, purpose="eval",
+                              stream=i)
 
     limits = limits_of(cfg)
     rec0 = record(policy, 0)
@@ -70,7 +86,7 @@ def media(cfg, policy, desc: str, rand, out_dir: Path, first_episode: dict) -> s
     for i in range(cfg.video.episodes):
         recs, titles = [rec0 if i == 0 else record(policy, i)], [desc]
         if other is not None:
-            recs.append(record(other[0], i))
+            recs.append(record(other[0], i, cfg.compare))
             titles.append(other[1])
         name = f"video_ep{i:03d}" + ("_compare" if other is not None else "") + ".mp4"
         info = write_clip(recs, titles, new_path(out_dir / name), settings, cfg.video, limits,
@@ -90,6 +106,7 @@ def evaluate(cfg, out_dir: Path) -> dict:
     from lunar_exp.task.metrics import summarize
 
     torch.set_num_threads(cfg.threads)
+    cfg = policy_config(cfg)
     policy, desc = load_policy(cfg)
     rand = scenario_randomization(cfg)
     episodes, rounds = [], math.ceil(cfg.episodes / MAX_BATCH)

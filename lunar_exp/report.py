@@ -128,7 +128,7 @@ def baseline_rows(runs, names) -> tuple[list[str], dict]:
 
     from lunar_exp.config import compose
     from lunar_exp.envs.factory import make_env, scenario_randomization
-    from lunar_exp.evaluate import load_policy
+    from lunar_exp.evaluate import load_policy, policy_config
     from lunar_exp.rl.policies import evaluate_policy
     from lunar_exp.task.metrics import summarize
 
@@ -141,9 +141,10 @@ def baseline_rows(runs, names) -> tuple[list[str], dict]:
     rows, data = [], {}
     for name in names:
         cfg.policy = name
-        env = make_env(cfg, int(cfg.eval.episodes), seed=int(cfg.eval.seed), randomization=rand,
-                       purpose="eval")
-        summary = summarize(evaluate_policy(env, load_policy(cfg)[0], int(cfg.eval.episodes),
+        on_base = policy_config(cfg)
+        env = make_env(on_base, int(cfg.eval.episodes), seed=int(cfg.eval.seed),
+                       randomization=rand, purpose="eval")
+        summary = summarize(evaluate_policy(env, load_policy(on_base)[0], int(cfg.eval.episodes),
                                             int(cfg.env.episode_steps)))
         env.close()
         d = {f"eval/{k}": v for k, v in summary.items()}

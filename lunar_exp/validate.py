@@ -321,6 +321,13 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
                           f"({env.episode_steps * ct:.2f} s)")
     _num(cfg, "task.action.scale_deg", lo=0)
+    from lunar_exp.task.landing import BASES
+    base = task.action.get("base", "nominal")
+    if base not in BASES:
+        raise ConfigError(f"task.action.base={base!r}: allowed {list(BASES)}")
+    if base != "nominal" and not task.action.residual:
+        raise ConfigError(f"task.action.base={base}: a base controller needs residual actions "
+                          "(task.action.residual=true); end-to-end targets take base=nominal")
     for key, lo, hi in (("stiffness_scale", 0, None), ("damping_scale", 0, None),
                         ("extension", -0.5, 0.5), ("retraction", 0, 1), ("retraction_start", 0, None),
                         ("attitude_gain", None, None), ("attitude_rate_gain", None, None)):

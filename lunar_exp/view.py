@@ -73,9 +73,10 @@ def view(cfg) -> None:
 
     from lunar_exp.envs.factory import scenario_randomization
     from lunar_exp.envs.torchrl_env import ComposerLandingEnv
-    from lunar_exp.evaluate import load_policy
+    from lunar_exp.evaluate import load_policy, policy_config
 
     torch.set_num_threads(cfg.threads)
+    cfg = policy_config(cfg)
     policy, desc = load_policy(cfg)
     episode = int(cfg.episode)
     env = ComposerLandingEnv(cfg, randomization=scenario_randomization(cfg), seed=cfg.seed,

@@ -80,6 +80,8 @@ BAD = [
     ("task.success.contact_ratio=1.5", "task.success.contact_ratio"),
     ("task.success.window=9", "task.success.window"),
     ("task.observation.frame=body", "task.observation.frame"),
+    ("task.action.base=pid", "task.action.base"),
+    ("reward.terms.lin_acc_barrier.params.span=stroke", "reward.terms.lin_acc_barrier.params.span"),
     ("algo.minibatch_size=4096", "algo.minibatch_size"),
     ("algo.gamma=1.5", "algo.gamma"),
     ("algo.num_envs=0", "algo.num_envs"),
@@ -88,6 +90,12 @@ BAD = [
     ("resume=/no/such/file.pt", "resume=/no/such/file.pt"),
     ("wandb.mode=cloud", "wandb.mode"),
 ]
+
+
+def test_a_base_controller_needs_residual_actions():
+    with pytest.raises(ConfigError, match="task.action.base=impedance: a base controller needs"):
+        validate(compose(["task.action.base=impedance", "task.action.residual=false"]))
+    validate(compose(["reward=end_to_end", "task.action.base=nominal"]))
 
 
 def test_fast_collector_refused_on_the_composer_backend():

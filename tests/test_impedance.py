@@ -151,3 +151,13 @@ def test_an_unknown_base_is_named(cfg):
     bad = compose(["task.action.base=pid"], config_name="evaluate")
     with pytest.raises(ValueError, match="task.action.base"):
         base_controller(bad)
+
+
+def test_the_baselines_run_about_the_nominal_posture_whatever_the_base():
+    from lunar_exp.evaluate import policy_config
+
+    based = compose(["policy=impedance", "task.action.base=impedance"], config_name="evaluate")
+    assert policy_config(based).task.action.base == "nominal"
+    assert policy_config(based, "nominal").task.action.base == "nominal"
+    assert based.task.action.base == "impedance"                 # the caller's config untouched
+    assert policy_config(based, "policies/x.pt").task.action.base == "impedance"

@@ -200,6 +200,24 @@ def test_a_checkpoint_is_refused_under_another_meaning(monkeypatch, capsys, tmp_
     _refused(code, err, needle, tmp_path / "tr")
 
 
+def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, checkpoint):
+    based = ["task.action.base=impedance"]
+    run(compose([*SMOKE, *based]), tmp_path / "based", progress=False)
+    path = tmp_path / "based" / "checkpoints" / "final.pt"
+    ckpt_io.load(path, compose(based))
+    with pytest.raises(ckpt_io.CheckpointError, match="controller"):
+        ckpt_io.load(path, compose([*based, "controller.stiffness_scale=1.0"]))
+    with pytest.raises(ckpt_io.CheckpointError, match="task.action.base=impedance"):
+        ckpt_io.load(path, compose([]))
+    # a checkpoint from before the key existed was trained about the nominal posture
+    old = torch.load(checkpoint, weights_only=True)
+    del old["config"]["task"]["action"]["base"]
+    torch.save(old, tmp_path / "old.pt")
+    ckpt_io.load(tmp_path / "old.pt", compose([]))
+    with pytest.raises(ckpt_io.CheckpointError, match="task.action.base=nominal"):
+        ckpt_io.load(tmp_path / "old.pt", compose(based))
+
+
 BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoint"),
                 (["policy=nominal", "episodes=0"], "episodes"),
                 (["policy=nominal", "episodes=1.5"], "episodes"),

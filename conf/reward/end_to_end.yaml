@@ -6,3 +6,4 @@ defaults:
 task:
   action:
     residual: false
+    base: nominal                 # targets over the whole range: no controller underneath

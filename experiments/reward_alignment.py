@@ -1,0 +1,102 @@
+"""Does a reward formulation rank the softer landing higher? (issue 14, docs/formulation.md
+"Peak-led scaling"). PPO maximizes the return; if a policy that lands harder scores a higher
+return, training will make landings harder whatever else is right. This scores fixed policies,
+no training, on the same envelope episodes (seed stream "tune", never the evaluation's) under
+each reward variant, and reports each one's mean return beside the median episode-peak linear
+acceleration, with the rank correlation between the two (-1: the return orders the policies
+exactly by softness).
+
+Policies: the nominal posture, the tuned impedance controller, the same without touchdown
+velocity matching (retraction 0: stiffer at touchdown) and with half its stiffness, and
+optionally learned checkpoints (--checkpoint NAME=PATH, their base from --base).
+
+Run: python experiments/reward_alignment.py [--episodes 32] [--checkpoint shipped=policies/x.pt]
+Writes experiments/results/reward_alignment.{json,md}.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+from common import RESULTS
+
+from lunar_exp import jsonio
+from lunar_exp.config import compose
+from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.evaluate import load_policy, policy_config
+from lunar_exp.rl.policies import evaluate_policy
+
+VARIANTS = {   # name -> reward overrides
+    "paper (before)": [],
+    "span limit": ["reward.terms.lin_acc_barrier.params.span=limit",
+                   "reward.terms.ang_acc_barrier.params.span=limit"],
+    "floor 0.05 + torque fraction": ["reward.terms.height_barrier.params.floor=0.05",
+                                     "reward.terms.torque_effort.params.scale=140.0"],
+    "peak_led": ["reward=peak_led"],
+}
+POLICIES = {   # name -> overrides selecting it
+    "nominal": ["policy=nominal"],
+    "impedance": ["policy=impedance"],
+    "impedance, no retraction": ["policy=impedance", "controller.retraction=0.0"],
+    "impedance, half stiffness": ["policy=impedance", "controller.stiffness_scale=1.21"],
+}
+
+
+def score(overrides: list[str], episodes: int, seed: int) -> dict:
+    cfg = policy_config(compose(["scenario=random", *overrides], config_name="evaluate"))
+    env = make_env(cfg, episodes, seed=seed, randomization=scenario_randomization(cfg),
+                   purpose="tune")
+    try:
+        eps = evaluate_policy(env, load_policy(cfg)[0], episodes, int(cfg.env.episode_steps))
+    finally:
+        env.close()
+    return {"return": float(np.mean([e["return"] for e in eps])),
+            "median_peak_lin": float(np.median([e["peak_lin_acc"] for e in eps])),
+            "success": float(np.mean([e["success"] for e in eps]))}
+
+
+def spearman(x, y) -> float:
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--episodes", type=int, default=32)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH[@BASE]",
+                   help="a learned policy; @impedance if trained on task.action.base=impedance")
+    args = p.parse_args()
+    policies = dict(POLICIES)
+    for spec in args.checkpoint:
+        name, _, path = spec.partition("=")
+        path, _, base = path.partition("@")
+        policies[name] = ["policy=checkpoint", f"checkpoint={path}",
+                          f"task.action.base={base or 'nominal'}"]
+    table = {v: {name: score([*pol, *rew], args.episodes, args.seed)
+                 for name, pol in policies.items()} for v, rew in VARIANTS.items()}
+    for v, rows in table.items():
+        rows_ = list(rows.values())
+        table[v] = {"policies": rows, "rank_correlation": spearman(
+            [r["return"] for r in rows_], [r["median_peak_lin"] for r in rows_])}
+        print(v, json.dumps(table[v]), flush=True)
+    out = {"episodes": args.episodes, "seed": args.seed, "stream": "tune",
+           "variants": VARIANTS, "policies": policies, "table": table}
+    (RESULTS / "reward_alignment.json").write_text(jsonio.dumps(out, indent=2))
+    names = list(policies)
+    lines = ["# Reward alignment: mean return (median episode-peak lin, m/s^2)", "",
+             f"`python experiments/reward_alignment.py`: {args.episodes} envelope episodes of the "
+             f"tune stream (seed {args.seed}), the same for every cell.", "",
+             "| reward | " + " | ".join(names) + " | rank corr. (return, peak) |",
+             "|---|" + "---|" * (len(names) + 1)]
+    for v, t in table.items():
+        cells = [f"{t['policies'][n]['return']:.0f} ({t['policies'][n]['median_peak_lin']:.2f})"
+                 for n in names]
+        lines.append(f"| {v} | " + " | ".join(cells) + f" | {t['rank_correlation']:+.2f} |")
+    (RESULTS / "reward_alignment.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
