@@ -13,7 +13,7 @@ With --ship NAME, the paper variant's best seed (lowest median envelope peak amo
 the highest success) goes to policies/NAME.pt as a policy checkpoint (no optimizer state).
 
 Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
-       [--train-only | --no-train] [--ship NAME] [extra train overrides ...]
+       [--parallel 2] [--train-only | --no-train] [--ship NAME] [extra train overrides ...]
 """
 from __future__ import annotations
 
@@ -46,28 +46,62 @@ def run_dir(variant: str, seed: int) -> Path:
     return RUNS / f"{variant}_s{seed}"
 
 
-def train(variant: str, seed: int, extra: list[str]) -> None:
-    d = run_dir(variant, seed)
-    if (d / "checkpoints" / "final.pt").is_file():
-        return
-    if d.exists():      # an interrupted run: never overwritten
-        raise SystemExit(f"{d}: an unfinished run; continue it (python -m lunar_exp.train "
-                         f"resume={d / 'checkpoints' / 'last.pt'}) or move it away")
-    over = [f"seed={seed}", *([] if variant == "paper" else [f"reward={variant}"]), *extra]
-    d.parent.mkdir(parents=True, exist_ok=True)
-    with open(d.parent / f"{d.name}.log", "w") as log:
-        subprocess.run([sys.executable, "-m", "lunar_exp.train", *over, f"hydra.run.dir={d}"],
-                       check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> None:
+    """Train each (variant, seed) that has no final checkpoint, `parallel` at a time (with
+    2: one thread each, the two cores' throughput; each run's own time is what it reports)."""
+    todo = []
+    for variant, seed in jobs:
+        d = run_dir(variant, seed)
+        if (d / "checkpoints" / "final.pt").is_file():
+            continue
+        if d.exists():      # an interrupted run: never overwritten
+            raise SystemExit(f"{d}: an unfinished run; continue it (python -m lunar_exp.train "
+                             f"resume={d / 'checkpoints' / 'last.pt'}) or move it away")
+        over = [f"seed={seed}", *([] if variant == "paper" else [f"reward={variant}"]), *extra]
+        if parallel > 1:
+            over.append("threads=1")
+        todo.append((d, over))
+    running = []
+    while todo or running:
+        while todo and len(running) < parallel:
+            d, over = todo.pop(0)
+            d.parent.mkdir(parents=True, exist_ok=True)
+            log = open(d.parent / f"{d.name}.log", "w")
+            running.append((d, log, subprocess.Popen(
+                [sys.executable, "-m", "lunar_exp.train", *over, f"hydra.run.dir={d}"],
+                stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)))
+        d, log, proc = running.pop(0)
+        code = proc.wait()
+        log.close()
+        if code:
+            raise SystemExit(f"{d}: training exited with {code} (log: {log.name})")
 
 
-def scored(name: str, scenario: str, over: list[str]) -> dict:
-    """eval.json of one policy on one scenario (cached under runs/headline/evals)."""
-    d = RUNS / "evals" / f"{name}_{scenario}"
+def eval_dir(name: str, scenario: str) -> Path:
+    return RUNS / "evals" / f"{name}_{scenario}"
+
+
+def score(name: str, scenario: str, over: list[str]) -> None:
+    """Write eval.json of one policy on one scenario (a cache under runs/headline/evals)."""
+    d = eval_dir(name, scenario)
     if not (d / "eval.json").is_file():
         cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
                       config_name="evaluate")
         evaluate(cfg, d)
-    return json.loads((d / "eval.json").read_text())
+
+
+def score_all(overrides: dict, parallel: int) -> dict:
+    """name -> scenario -> eval.json, each evaluated once, `parallel` processes at a time."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    todo = [(n, sc, [*over, *(["threads=1"] if parallel > 1 else [])])
+            for n, over in overrides.items() for sc in SCENARIOS
+            if not (eval_dir(n, sc) / "eval.json").is_file()]
+    with ProcessPoolExecutor(max_workers=max(1, parallel)) as pool:
+        for f in [pool.submit(score, *job) for job in todo]:
+            f.result()
+    return {n: {sc: json.loads((eval_dir(n, sc) / "eval.json").read_text()) for sc in SCENARIOS}
+            for n in overrides}
 
 
 def stats(result: dict, lim) -> dict:
@@ -128,15 +162,14 @@ def main():
     p.add_argument("--variants", default="paper,end_to_end")
     p.add_argument("--train-only", action="store_true")
     p.add_argument("--no-train", action="store_true", help="score the runs that finished")
+    p.add_argument("--parallel", type=int, default=2, help="training runs (and evaluations) at a time")
     p.add_argument("--ship", metavar="NAME", help="copy the best paper seed to policies/NAME.pt")
     p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
     args = p.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     variants = args.variants.split(",")
     if not args.no_train:
-        for variant in variants:
-            for seed in seeds:
-                train(variant, seed, args.extra)
+        train_all([(v, s) for v in variants for s in seeds], args.extra, args.parallel)
     if args.train_only:
         return
     runs = {v: {s: run_dir(v, s) for s in seeds if (run_dir(v, s) / "checkpoints" / "final.pt").is_file()}
@@ -149,7 +182,7 @@ def main():
         for s, d in seeds_dirs.items():
             overrides[f"{variant}_s{s}"] = ["policy=checkpoint",
                                             f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
-    evals = {name: {sc: scored(name, sc, over) for sc in SCENARIOS} for name, over in overrides.items()}
+    evals = score_all(overrides, args.parallel)
     result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:
         base = {b: stats(evals[b][scenario], lim) for b in BASELINES}

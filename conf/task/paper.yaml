@@ -29,7 +29,8 @@ observation:
   contact_force_threshold: 1.0            # N, a foot is in contact above this normal force
 action:                                   # policy output a in [-1, 1]^12 (paper section 5.1)
   residual: true                          # target = nominal + scale * a; false: a spans the range
-  base: nominal                           # nominal: a about the nominal posture (the paper's);
-                                          # impedance: a added to the classical controller's
-                                          # action (conf/controller; ours, docs/formulation.md)
+  base: impedance                         # impedance (ours, by evidence: docs/formulation.md
+                                          # "Residual base"): a added to the classical
+                                          # controller's action (conf/controller); nominal: a
+                                          # about the nominal posture (the paper's residual)
   scale_deg: 25.0                         # residual authority per joint
