@@ -46,6 +46,12 @@ def run_dir(variant: str, seed: int) -> Path:
     return RUNS / f"{variant}_s{seed}"
 
 
+def variant_overrides(variant: str) -> list[str]:
+    """What selects a variant, in training and evaluation (a checkpoint is refused under
+    another action mapping)."""
+    return [] if variant == "paper" else [f"reward={variant}"]
+
+
 def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> None:
     """Train each (variant, seed) that has no final checkpoint, `parallel` at a time (with
     2: one thread each, the two cores' throughput; each run's own time is what it reports)."""
@@ -57,7 +63,7 @@ def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> N
         if d.exists():      # an interrupted run: never overwritten
             raise SystemExit(f"{d}: an unfinished run; continue it (python -m lunar_exp.train "
                              f"resume={d / 'checkpoints' / 'last.pt'}) or move it away")
-        over = [f"seed={seed}", *([] if variant == "paper" else [f"reward={variant}"]), *extra]
+        over = [f"seed={seed}", *variant_overrides(variant), *extra]
         if parallel > 1:
             over.append("threads=1")
         todo.append((d, over))
@@ -180,7 +186,7 @@ def main():
     overrides = {b: [f"policy={b}"] for b in BASELINES}
     for variant, seeds_dirs in runs.items():
         for s, d in seeds_dirs.items():
-            overrides[f"{variant}_s{s}"] = ["policy=checkpoint",
+            overrides[f"{variant}_s{s}"] = ["policy=checkpoint", *variant_overrides(variant),
                                             f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
     evals = score_all(overrides, args.parallel)
     result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
@@ -240,7 +246,10 @@ def main():
           "controller\n\n`python benchmarks/headline.py` (all numbers below come from it). "
           "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
-          "seeds (final checkpoints); shares are of episodes.\n\n" + "\n".join(table)
+          "seeds (final checkpoints); shares are of episodes. `paper`: the default command, "
+          "the paper's residual policy on today's default base (`task.action.base`, "
+          f"{cfg.task.action.base}); `end_to_end`: `reward=end_to_end` (joint targets over the "
+          "whole range, no base).\n\n" + "\n".join(table)
           + "\n\n## Checks (issue 14), per seed\n\n" + "\n".join(verdicts)
           + "\n\n## Reward budget on the envelope (mean per-episode sum of each term)\n\n"
           + "\n".join(budget)
