@@ -23,7 +23,8 @@ CASES = [(0.3, 0.0), (0.3, 8.0), (0.8, 0.0), (0.8, 8.0)]
 
 
 def drop(v: float, slope: float, extra=()) -> dict:
-    cfg = compose(["randomization=none", f"randomization.vertical_velocity.value={v}",
+    cfg = compose(["randomization=none", "task.action.base=nominal",   # the nominal posture
+                   f"randomization.vertical_velocity.value={v}",
                    f"env.slope={slope}", "env.protrusions.count=0", "task.success.terminate=false",
                    *extra])
     env = make_composer_env(cfg, seed=0)

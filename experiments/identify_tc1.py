@@ -77,7 +77,8 @@ UNUSABLE = 100.0            # loss of a stance that cannot stand on its feet at 
 def simulate(values: dict) -> dict:
     """TC1 with these unknowns, gear ratio 1: the simulated quantities the targets compare."""
     over = [f"{k}={v}" for k, v in values.items()] + ["robot.gear_ratio=1.0"]
-    cfg = compose(["scenario=tc1", "randomization=none", "task.success.terminate=false", *over])
+    cfg = compose(["scenario=tc1", "randomization=none", "task.success.terminate=false",
+                   "task.action.base=nominal", *over])        # the nominal posture's landing
     rec = record_episode(cfg, NominalPolicy(), scenario_randomization(cfg), seed=0,
                          max_steps=STEPS)
     w = np.abs(T.leg_wrench(rec)).max(0)                      # (4, 6) peak |FX..MZ|

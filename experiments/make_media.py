@@ -46,15 +46,15 @@ def main():
 
     from lunar_exp.analysis.record import record_episode
     from lunar_exp.envs.factory import scenario_randomization
-    from lunar_exp.evaluate import load_policy
+    from lunar_exp.evaluate import load_policy, policy_config
     from lunar_exp.video.clip import ClipSettings, limits_of, write_clip
 
     rand = scenario_randomization(cfg)
     recs, titles = [], []
     for which in ("nominal", args.checkpoint):
         policy, desc = load_policy(cfg, which)
-        recs.append(record_episode(cfg, policy, rand, seed=cfg.seed, purpose="eval",
-                                   stream=args.episode))
+        recs.append(record_episode(policy_config(cfg, which), policy, rand, seed=cfg.seed,
+                                   purpose="eval", stream=args.episode))
         titles.append(desc)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -17,6 +17,7 @@ from lunar_exp.analysis.phases import phase_stats, plot, stats_markdown
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
+from lunar_exp.evaluate import policy_config
 
 
 def main():
@@ -29,7 +30,7 @@ def main():
     md, data = ["# Phase analysis\n"], {}
     for name, policy in policies(args.checkpoint).items():
         for sc in args.scenarios.split(","):
-            cfg = compose([f"scenario={sc}"])
+            cfg = policy_config(compose([f"scenario={sc}"]), name)
             rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=args.seed)
             stats = phase_stats(rec)
             png = f"phases_{name}_{sc}.png"

@@ -25,6 +25,7 @@ from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
+from lunar_exp.evaluate import policy_config
 
 SCENARIOS = ("tc1", "tc2", "tc3")
 # The hardware lands and stands, whatever the task would call it: record the whole 8 s, with
@@ -53,7 +54,8 @@ def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
              "world.\n" % seed]
     out = {"policy": policy_name, "deviation_pct": {}, "conditions": {}}
     for sc in SCENARIOS:
-        cfg = compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE])
+        cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE]),
+                            policy_name)
         rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
         parts.append(T.tables_markdown(rec, sc, policy_name))

@@ -23,6 +23,7 @@ from common import RESULTS, latin_hypercube, nelder_mead
 from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.evaluate import policy_config
 from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
 from lunar_exp.rl.policies import evaluate_policy
 
@@ -63,7 +64,7 @@ def main():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(RESULTS / "impedance_tuning.json"))
     args = p.parse_args()
-    cfg = compose(["policy=impedance", "scenario=random"], config_name="evaluate")
+    cfg = policy_config(compose(["policy=impedance", "scenario=random"], config_name="evaluate"))
     rand = scenario_randomization(cfg)
     policy = ImpedancePolicy(cfg, cfg.controller)
     history, t0 = [], time.time()

@@ -127,7 +127,8 @@ def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
 
     based = compose(["policy=nominal", "task.action.base=impedance"], config_name="evaluate")
     runs = []
-    for c, policy in ((cfg, ImpedancePolicy(cfg, cfg.controller)), (based, NominalPolicy())):
+    on_nominal = compose(["policy=impedance", "task.action.base=nominal"], config_name="evaluate")
+    for c, policy in ((on_nominal, ImpedancePolicy(cfg, cfg.controller)), (based, NominalPolicy())):
         env = make_env(c, 2, seed=3, randomization=scenario_randomization(c), purpose="tune")
         try:
             runs.append(evaluate_policy(env, policy, 2, 400))
@@ -136,7 +137,7 @@ def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
     imp, zero = runs
     assert [e["peak_lin_acc"] for e in imp] == [e["peak_lin_acc"] for e in zero]
     assert [e["return"] for e in imp] == [e["return"] for e in zero]
-    nominal = compose(["policy=nominal"], config_name="evaluate")
+    nominal = compose(["policy=nominal", "task.action.base=nominal"], config_name="evaluate")
     env = make_env(nominal, 2, seed=3, randomization=scenario_randomization(nominal), purpose="tune")
     try:
         assert [e["peak_lin_acc"] for e in evaluate_policy(env, NominalPolicy(), 2, 400)] != \

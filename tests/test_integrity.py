@@ -185,7 +185,7 @@ MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),
            (["task.observation.frame=world"], "task.observation.frame"),
            (["task.action.scale_deg=5"], "task.action.scale_deg"),
            (["task.action.residual=false"], "task.action.residual"),
-           (["task.action.base=impedance"], "task.action.base"),
+           (["task.action.base=nominal"], "task.action.base"),
            (["env.control_timestep=0.04"], "env.control_timestep")]
 
 
@@ -208,12 +208,12 @@ def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, chec
     with pytest.raises(ckpt_io.CheckpointError, match="controller"):
         ckpt_io.load(path, compose([*based, "controller.stiffness_scale=1.0"]))
     with pytest.raises(ckpt_io.CheckpointError, match="task.action.base=impedance"):
-        ckpt_io.load(path, compose([]))
+        ckpt_io.load(path, compose(["task.action.base=nominal"]))
     # a checkpoint from before the key existed was trained about the nominal posture
     old = torch.load(checkpoint, weights_only=True)
     del old["config"]["task"]["action"]["base"]
     torch.save(old, tmp_path / "old.pt")
-    ckpt_io.load(tmp_path / "old.pt", compose([]))
+    ckpt_io.load(tmp_path / "old.pt", compose(["task.action.base=nominal"]))
     with pytest.raises(ckpt_io.CheckpointError, match="task.action.base=nominal"):
         ckpt_io.load(tmp_path / "old.pt", compose(based))
 

@@ -116,7 +116,9 @@ def test_torchrl_env_specs_and_done_flags(make_cfg):
 
 
 def test_seed_reproduces_an_episode(make_cfg):
-    cfg = make_cfg()   # full randomization
+    # full randomization; random targets about the nominal posture (about the controller they
+    # end the episode before 60 steps)
+    cfg = make_cfg("task.action.base=nominal")
     rng = np.random.RandomState(0)
     actions = rng.uniform(-1, 1, (60, 12))
     def rollout(seed):
@@ -157,3 +159,13 @@ def test_physics_error_before_first_substep_is_a_physics_failure(make_cfg):
     task.before_step(env.physics, np.zeros(12), None)     # then no substep ran at all
     task.after_step(env.physics, None)
     assert task.result.terminated[0] and task.result.info["cause"][0] == C["physics"]
+
+
+def test_stepping_past_the_episode_end_is_refused(make_cfg):
+    env = ComposerLandingEnv(make_cfg("env.episode_steps=3", "task.success.window=0.02"), seed=0)
+    td = env.reset()
+    for _ in range(3):
+        td = step_mdp(env.step(td.set("action", torch.zeros(1, 12))))
+    assert td["done"].all()
+    with pytest.raises(RuntimeError, match="stepped after its episode ended"):
+        env.step(td.set("action", torch.zeros(1, 12)))

@@ -166,6 +166,9 @@ class ComposerLandingEnv(LandingEnvBase):
         results = []
         for i, env in enumerate(self._envs):
             obs[i] = self._flat(env.step(action[i]))
+            if env.task.result is None:   # dm_env began a new episode instead of a step
+                raise RuntimeError(f"env row {i}: stepped after its episode ended; reset it "
+                                   "first (env.reset, or rollout with auto_reset)")
             results.append(env.task.result)
         self._obs = obs
 

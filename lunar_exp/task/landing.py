@@ -130,6 +130,14 @@ class LandingLogic:
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
         self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what the base controller reads
 
+    def applied_action(self, action: np.ndarray) -> np.ndarray:
+        """The policy's action in [-1, 1] -> the action applied: with a base controller, its
+        action (from the observation the policy acted on) plus the policy's, saturated."""
+        a = np.clip(action, -1.0, 1.0)
+        if self.base is None:
+            return a
+        return np.clip(a + self.base(self.last_obs), -1.0, 1.0)
+
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
         stepper's actions pass here: a wrong shape or a non-finite value is refused (a NaN
@@ -141,9 +149,7 @@ class LandingLogic:
             rows = np.flatnonzero(~np.isfinite(action).all(-1)).tolist()
             raise ValueError(f"action: non-finite values in env rows {rows}; actions must be "
                              "finite numbers in [-1, 1]")
-        a = np.clip(action, -1.0, 1.0)
-        if self.base is not None:   # the policy's action is a residual about the controller's
-            a = self.applied = np.clip(a + self.base(self.last_obs), -1.0, 1.0)
+        a = self.applied_action(action)
         act = self.task_cfg.action
         if act.residual:
             q = self.q_nom + math.radians(act.scale_deg) * a
@@ -251,9 +257,9 @@ class LandingLogic:
         truncated = (self.step_count >= self.episode_steps) & ~terminated
         cause[truncated & ~landed] = CAUSE["time_limit"]
 
-        # The rewards read the action as applied: with a base controller, its sum with the
-        # policy's (the same landing is rewarded the same, whichever part commanded it).
-        a = self.applied if self.base is not None else np.clip(action, -1.0, 1.0)
+        # The rewards read the action as applied (with a base controller, its sum with the
+        # policy's): the same landing is rewarded the same, whichever part commanded it.
+        a = self.applied_action(action)
         lim = t.limits
         ctx = StepContext(
             step_lin_acc=step_lin, step_ang_acc=step_ang, peak_lin_growth=growth_lin,
