@@ -21,6 +21,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import matplotlib
@@ -76,20 +77,31 @@ def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> N
             running.append((d, log, subprocess.Popen(
                 [sys.executable, "-m", "lunar_exp.train", *over, f"hydra.run.dir={d}"],
                 stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)))
-        d, log, proc = running.pop(0)
-        code = proc.wait()
+        while not any(p.poll() is not None for _, _, p in running):
+            time.sleep(5)
+        d, log, proc = next(r for r in running if r[2].poll() is not None)
+        running.remove((d, log, proc))
         log.close()
-        if code:
-            raise SystemExit(f"{d}: training exited with {code} (log: {log.name})")
+        if proc.returncode:
+            for _, other_log, other in running:     # stop the rest: a failed study is rerun
+                other.terminate()
+                other.wait()
+                other_log.close()
+            raise SystemExit(f"{d}: training exited with {proc.returncode} (log: {log.name}); "
+                             "runs stopped with it are unfinished: move them away to rerun")
 
 
-def eval_dir(name: str, scenario: str) -> Path:
-    return RUNS / "evals" / f"{name}_{scenario}"
+def eval_dir(name: str, scenario: str, over: list[str]) -> Path:
+    """The cache of one evaluation, named by what selects it (another checkpoint or override:
+    another dir, never a stale result)."""
+    import hashlib
+
+    key = hashlib.sha256(json.dumps([scenario, *over]).encode()).hexdigest()[:8]
+    return RUNS / "evals" / f"{name}_{scenario}_{key}"
 
 
-def score(name: str, scenario: str, over: list[str]) -> None:
-    """Write eval.json of one policy on one scenario (a cache under runs/headline/evals)."""
-    d = eval_dir(name, scenario)
+def score(name: str, scenario: str, over: list[str], d: Path) -> None:
+    """Write eval.json of one policy on one scenario into d (the cache dir of its selection)."""
     if not (d / "eval.json").is_file():
         cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
                       config_name="evaluate")
@@ -100,14 +112,21 @@ def score_all(overrides: dict, parallel: int) -> dict:
     """name -> scenario -> eval.json, each evaluated once, `parallel` processes at a time."""
     from concurrent.futures import ProcessPoolExecutor
 
-    todo = [(n, sc, [*over, *(["threads=1"] if parallel > 1 else [])])
-            for n, over in overrides.items() for sc in SCENARIOS
-            if not (eval_dir(n, sc) / "eval.json").is_file()]
-    with ProcessPoolExecutor(max_workers=max(1, parallel)) as pool:
-        for f in [pool.submit(score, *job) for job in todo]:
+    import multiprocessing
+
+    todo = [(n, sc, over) for n, over in overrides.items() for sc in SCENARIOS
+            if not (eval_dir(n, sc, over) / "eval.json").is_file()]
+    threads = ["threads=1"] if parallel > 1 else []
+    pool = ProcessPoolExecutor(max_workers=max(1, parallel),
+                               mp_context=multiprocessing.get_context("spawn"))
+    try:
+        for f in [pool.submit(score, n, sc, [*over, *threads], eval_dir(n, sc, over))
+                  for n, sc, over in todo]:
             f.result()
-    return {n: {sc: json.loads((eval_dir(n, sc) / "eval.json").read_text()) for sc in SCENARIOS}
-            for n in overrides}
+    finally:
+        pool.shutdown(cancel_futures=True)
+    return {n: {sc: json.loads((eval_dir(n, sc, over) / "eval.json").read_text())
+                for sc in SCENARIOS} for n, over in overrides.items()}
 
 
 def stats(result: dict, lim) -> dict:
@@ -184,10 +203,14 @@ def main():
     lim = cfg.task.limits
     # Every policy's eval.json on every scenario, read once: name -> scenario -> result.
     overrides = {b: [f"policy={b}"] for b in BASELINES}
+    # the training overrides that change what a checkpoint means apply to its evaluation too
+    from lunar_exp.rl.checkpoint import MEANING
+    meaning = [o for o in args.extra if o.split("=")[0].lstrip("+") in MEANING
+               or o.startswith("controller.")]
     for variant, seeds_dirs in runs.items():
         for s, d in seeds_dirs.items():
             overrides[f"{variant}_s{s}"] = ["policy=checkpoint", *variant_overrides(variant),
-                                            f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
+                                            *meaning, f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
     evals = score_all(overrides, args.parallel)
     result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:

@@ -22,7 +22,8 @@ from lunar_exp.report import main as report
 
 STUDIES = {   # name -> (axes, results dir, default frames)
     "termination": (("task.success.terminate=true,false",
-                     "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}"),
+                     "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}",
+                     "task.action.base=nominal"),             # as it ran, before the base
                     "formulation_ablation", 200_000),
     "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance"),
               "peak_ablation", 300_000),

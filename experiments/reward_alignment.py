@@ -8,7 +8,7 @@ exactly by softness).
 
 Policies: the nominal posture, the tuned impedance controller, the same without touchdown
 velocity matching (retraction 0: stiffer at touchdown) and with half its stiffness, and
-optionally learned checkpoints (--checkpoint NAME=PATH, their base from --base).
+optionally learned checkpoints (--checkpoint NAME=PATH, each on the base it was trained on).
 
 Run: python experiments/reward_alignment.py [--episodes 32] [--checkpoint shipped=policies/x.pt]
 Writes experiments/results/reward_alignment.{json,md}.
@@ -25,6 +25,7 @@ from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.evaluate import load_policy, policy_config
+from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.policies import evaluate_policy
 
 VARIANTS = {   # name -> reward overrides
@@ -32,14 +33,14 @@ VARIANTS = {   # name -> reward overrides
     "span limit": ["reward.terms.lin_acc_barrier.params.span=limit",
                    "reward.terms.ang_acc_barrier.params.span=limit"],
     "floor 0.05 + torque fraction": ["reward.terms.height_barrier.params.floor=0.05",
-                                     "reward.terms.torque_effort.params.scale=140.0"],
+                                     "reward.terms.torque_effort.params.scale="
+                                     "${robot.pd.torque_limit}"],
     "peak_led": ["reward=peak_led"],
 }
 POLICIES = {   # name -> overrides selecting it
     "nominal": ["policy=nominal"],
     "impedance": ["policy=impedance"],
     "impedance, no retraction": ["policy=impedance", "controller.retraction=0.0"],
-    "impedance, half stiffness": ["policy=impedance", "controller.stiffness_scale=1.21"],
 }
 
 
@@ -65,15 +66,17 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--episodes", type=int, default=32)
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH[@BASE]",
-                   help="a learned policy; @impedance if trained on task.action.base=impedance")
+    p.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
+                   help="a learned policy (run on the base it was trained on)")
     args = p.parse_args()
     policies = dict(POLICIES)
+    stiffness = compose([], config_name="evaluate").controller.stiffness_scale
+    policies["impedance, half stiffness"] = ["policy=impedance",
+                                             f"controller.stiffness_scale={stiffness / 2}"]
     for spec in args.checkpoint:
         name, _, path = spec.partition("=")
-        path, _, base = path.partition("@")
-        policies[name] = ["policy=checkpoint", f"checkpoint={path}",
-                          f"task.action.base={base or 'nominal'}"]
+        base = ckpt_io.load(path)["config"]["task"]["action"].get("base", "nominal")
+        policies[name] = ["policy=checkpoint", f"checkpoint={path}", f"task.action.base={base}"]
     table = {v: {name: score([*pol, *rew], args.episodes, args.seed)
                  for name, pol in policies.items()} for v, rew in VARIANTS.items()}
     for v, rows in table.items():

@@ -5,6 +5,7 @@ trained policy as a plain callable. Re-exported by `lunar_exp`.
     env = lunar_exp.make_env(["env.slope=8"], num_envs=4, seed=0)   # TorchRL EnvBase, [4]
     dm_env = lunar_exp.make_composer_env(["randomization=none"])   # composer.Environment
     policy = lunar_exp.load_policy("outputs/.../checkpoints/best.pt")
+    env = lunar_exp.make_env(policy.env_overrides + ["scenario=tc3"], num_envs=4)
     action = policy(env.reset()["observation"])
 
 `overrides` are Hydra overrides of conf/config.yaml, as on the command line (`scenario=tc3`
@@ -70,12 +71,15 @@ class Policy(TensorDictModuleBase):
 
     in_keys, out_keys = ["observation"], ["action"]
 
-    def __init__(self, actor, description: str):
+    def __init__(self, actor, description: str, env_overrides=()):
         super().__init__()
         from lunar_exp.rl.export import DeterministicActor
 
         self.net = DeterministicActor(actor)
         self.description = description
+        # what its actions mean (action mapping, residual base and its gains, timing, frame):
+        # make_env(policy.env_overrides) builds an env it was trained for
+        self.env_overrides = list(env_overrides)
 
     @torch.no_grad()
     def forward(self, obs):
@@ -86,8 +90,10 @@ class Policy(TensorDictModuleBase):
 
 
 def load_policy(path) -> Policy:
-    """A checkpoint written by training (checkpoints/*.pt) as a `Policy`."""
+    """A checkpoint written by training (checkpoints/*.pt) as a `Policy`; build its env with
+    `make_env(policy.env_overrides)` (e.g. the residual's base, task.action.base)."""
+    from lunar_exp.rl import checkpoint as ckpt_io
     from lunar_exp.rl.policies import checkpoint_policy
 
     _, actor, desc = checkpoint_policy(Path(path))
-    return Policy(actor, desc)
+    return Policy(actor, desc, ckpt_io.meaning_overrides(ckpt_io.load(Path(path))["config"]))

@@ -25,16 +25,19 @@ BASELINES = ("nominal", "impedance")     # policies that need no checkpoint
 
 def policy_config(cfg, which: str | None = None):
     """The config `which` (default: the config's policy) runs under: the baselines are defined
-    about the nominal posture, so they run with task.action.base=nominal whatever the config
-    says (a checkpoint runs on the base it was trained on: rl.checkpoint refuses another)."""
+    as residuals about the nominal posture, so they run with task.action.base=nominal and
+    residual actions whatever the config says (a checkpoint runs on the action mapping it was
+    trained with: rl.checkpoint refuses another)."""
     from omegaconf import open_dict
 
     which = which or cfg.policy
-    if which not in BASELINES or cfg.task.action.get("base", "nominal") == "nominal":
+    act = cfg.task.action
+    if which not in BASELINES or (act.get("base", "nominal") == "nominal" and act.residual):
         return cfg
     cfg = cfg.copy()
     with open_dict(cfg):
         cfg.task.action.base = "nominal"
+        cfg.task.action.residual = True
     return cfg
 
 
@@ -106,14 +109,14 @@ def evaluate(cfg, out_dir: Path) -> dict:
     from lunar_exp.task.metrics import summarize
 
     torch.set_num_threads(cfg.threads)
-    cfg = policy_config(cfg)
-    policy, desc = load_policy(cfg)
+    own = policy_config(cfg)      # media() picks each policy's own (a compare may differ)
+    policy, desc = load_policy(own)
     rand = scenario_randomization(cfg)
     episodes, rounds = [], math.ceil(cfg.episodes / MAX_BATCH)
     for r in range(rounds):
         n = min(MAX_BATCH, cfg.episodes - r * MAX_BATCH)
         # Episode i of an evaluation is stream i of (seed, "eval"), whatever the round size.
-        env = make_env(cfg, n, seed=cfg.seed, randomization=rand, purpose="eval",
+        env = make_env(own, n, seed=cfg.seed, randomization=rand, purpose="eval",
                        first_stream=r * MAX_BATCH)
         episodes += evaluate_policy(env, policy, n, int(cfg.env.episode_steps))
         env.close()
@@ -129,7 +132,12 @@ def evaluate(cfg, out_dir: Path) -> dict:
     if cfg.export and cfg.policy == "checkpoint":
         from lunar_exp.rl.export import export_actor
 
-        export_actor(policy, new_path(out_dir / "actor.pt"))
+        from omegaconf import OmegaConf
+
+        from lunar_exp.rl.checkpoint import meaning_overrides
+
+        export_actor(policy, new_path(out_dir / "actor.pt"),
+                     meaning_overrides(OmegaConf.to_container(cfg, resolve=True)))
     print(markdown(result))
     print(f"results in {out_dir} (eval.json: summary and every episode; eval.md: this table)")
     return result

@@ -144,6 +144,10 @@ def test_load_policy_maps_observations_to_actions(tmp_path):
     assert action.shape == (3, 12) and action.abs().max() <= 1
     td = env.rollout(4, policy)                          # also drives a TorchRL rollout
     assert td.shape == (3, 4)
+    # what its actions mean travels with it: an env built from them is one it was trained for
+    assert "task.action.base=impedance" in policy.env_overrides
+    assert any(o.startswith("controller.stiffness_scale=") for o in policy.env_overrides)
+    assert lunar_exp.make_env(policy.env_overrides + SHORT, num_envs=1).batch_size == (1,)
 
 
 def test_readme_torchrl_ppo_example_trains(capsys):

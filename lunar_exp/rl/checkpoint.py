@@ -131,16 +131,36 @@ def load(path, cfg=None) -> dict:
                               "(robot.* differs); use the checkpoint's own config")
     if cfg is not None:
         # A residual about the classical controller means something only with its gains.
+        from lunar_exp.rl.impedance import GAINS
+
         based = _select(ckpt["config"], "task.action.base") == "impedance"
-        for key in MEANING + (("controller",) if based else ()):
+        for key in MEANING + (tuple(f"controller.{g}" for g in GAINS) if based else ()):
             mine, theirs = OmegaConf.select(cfg, key), _select(ckpt["config"], key)
-            if theirs is None:
-                theirs = MEANING_DEFAULTS.get(key)
+            mine = MEANING_DEFAULTS.get(key) if mine is None else mine
+            theirs = MEANING_DEFAULTS.get(key) if theirs is None else theirs
             mine = OmegaConf.to_container(mine, resolve=True) if OmegaConf.is_config(mine) else mine
             if mine != theirs:
                 raise CheckpointError(f"checkpoint {path}: trained with {key}={theirs}, this "
                                       f"config has {mine}; pass {key}={theirs} to use it")
     return ckpt
+
+
+def meaning_overrides(config: dict) -> list[str]:
+    """A checkpoint's config -> the Hydra overrides of what gives its actions their meaning
+    (MEANING, and the controller's gains on base=impedance): an env built with them is one
+    the policy was trained for."""
+    from lunar_exp.rl.impedance import GAINS
+
+    keys = list(MEANING)
+    if _select(config, "task.action.base") == "impedance":
+        keys += [f"controller.{g}" for g in GAINS]
+    out = []
+    for key in keys:
+        value = _select(config, key)
+        value = MEANING_DEFAULTS.get(key) if value is None else value
+        if value is not None:
+            out.append(f"{key}={str(value).lower() if isinstance(value, bool) else value}")
+    return out
 
 
 def _select(tree: dict, key: str):

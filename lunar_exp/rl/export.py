@@ -35,13 +35,16 @@ class DeterministicActor(nn.Module):
         return torch.tanh(self.net(x))
 
 
-def export_actor(actor, path: Path) -> Path:
+def export_actor(actor, path: Path, env_overrides=()) -> Path:
+    """env_overrides (rl.checkpoint.meaning_overrides): what the actions mean, stored in the
+    layout; on task.action.base=impedance the file is the residual alone, to be added to the
+    controller's action with those gains."""
     # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
     # Every op is batch-agnostic, so the trace serves any batch size.
     example = torch.zeros(2, O.SIZE)
     module = torch.jit.trace(DeterministicActor(actor).eval(), example)
     layout = {"observations": [[k, n] for k, n in O.OBSERVATIONS.items()], "action_size": N_JOINTS,
-              "action_bounds": [-1.0, 1.0]}
+              "action_bounds": [-1.0, 1.0], "env_overrides": list(env_overrides)}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")

@@ -218,7 +218,8 @@ class LandingLogic:
                                   self.task_cfg.phases.rest_velocity)
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
-        """action (B, 12) in [-1, 1] as applied; sensordata (B, S, nsensordata)."""
+        """action (B, 12): the policy's, as given to joint_targets for this step (the base
+        controller's part is added here again for the rewards); sensordata (B, S, nsensordata)."""
         t = self.task_cfg
         rows = slice(None)
         sig = extract(self.layout, sensordata, self.gravity)
