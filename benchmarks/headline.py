@@ -100,12 +100,11 @@ def eval_dir(name: str, scenario: str, over: list[str]) -> Path:
     return RUNS / "evals" / f"{name}_{scenario}_{key}"
 
 
-def score(name: str, scenario: str, over: list[str], d: Path) -> None:
+def score(scenario: str, over: list[str], d: Path) -> None:
     """Write eval.json of one policy on one scenario into d (the cache dir of its selection)."""
-    if not (d / "eval.json").is_file():
-        cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
-                      config_name="evaluate")
-        evaluate(cfg, d)
+    cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
+                  config_name="evaluate")
+    evaluate(cfg, d)
 
 
 def score_all(overrides: dict, parallel: int) -> dict:
@@ -120,7 +119,7 @@ def score_all(overrides: dict, parallel: int) -> dict:
     pool = ProcessPoolExecutor(max_workers=max(1, parallel),
                                mp_context=multiprocessing.get_context("spawn"))
     try:
-        for f in [pool.submit(score, n, sc, [*over, *threads], eval_dir(n, sc, over))
+        for f in [pool.submit(score, sc, [*over, *threads], eval_dir(n, sc, over))
                   for n, sc, over in todo]:
             f.result()
     finally:

@@ -22,6 +22,20 @@ def policies(checkpoint: str | None) -> dict:
     return out
 
 
+def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None) -> list[dict]:
+    """Deterministic episodes of `policy` on fresh envs of the "tune" seed stream (never an
+    evaluation episode): what the tuning and selection scripts score."""
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.policies import evaluate_policy
+
+    rand = scenario_randomization(cfg) if randomization is None else randomization
+    env = make_env(cfg, episodes, seed=seed, randomization=rand, purpose="tune")
+    try:
+        return evaluate_policy(env, policy, episodes, int(cfg.env.episode_steps))
+    finally:
+        env.close()
+
+
 def latin_hypercube(n: int, dim: int, rng) -> np.ndarray:
     """(n, dim) points in the unit cube, one per row and column stratum."""
     return (rng.permuted(np.tile(np.arange(n), (dim, 1)), axis=1).T + rng.random((n, dim))) / n

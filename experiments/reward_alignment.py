@@ -19,14 +19,12 @@ import argparse
 import json
 
 import numpy as np
-from common import RESULTS
+from common import RESULTS, tune_episodes
 
 from lunar_exp import jsonio
 from lunar_exp.config import compose
-from lunar_exp.envs.factory import make_env, scenario_randomization
 from lunar_exp.evaluate import load_policy, policy_config
 from lunar_exp.rl import checkpoint as ckpt_io
-from lunar_exp.rl.policies import evaluate_policy
 
 VARIANTS = {   # name -> reward overrides
     "paper (before)": [],
@@ -46,12 +44,7 @@ POLICIES = {   # name -> overrides selecting it
 
 def score(overrides: list[str], episodes: int, seed: int) -> dict:
     cfg = policy_config(compose(["scenario=random", *overrides], config_name="evaluate"))
-    env = make_env(cfg, episodes, seed=seed, randomization=scenario_randomization(cfg),
-                   purpose="tune")
-    try:
-        eps = evaluate_policy(env, load_policy(cfg)[0], episodes, int(cfg.env.episode_steps))
-    finally:
-        env.close()
+    eps = tune_episodes(cfg, load_policy(cfg)[0], episodes, seed)
     return {"return": float(np.mean([e["return"] for e in eps])),
             "median_peak_lin": float(np.median([e["peak_lin_acc"] for e in eps])),
             "success": float(np.mean([e["success"] for e in eps]))}

@@ -18,14 +18,13 @@ import json
 import time
 
 import numpy as np
-from common import RESULTS, latin_hypercube, nelder_mead
+from common import RESULTS, latin_hypercube, nelder_mead, tune_episodes
 
 from lunar_exp import jsonio
 from lunar_exp.config import compose
-from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.envs.factory import scenario_randomization
 from lunar_exp.evaluate import policy_config
 from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
-from lunar_exp.rl.policies import evaluate_policy
 
 BOUNDS = {                                  # gain: (low, high)
     "stiffness_scale": (0.5, 3.0),
@@ -71,11 +70,7 @@ def main():
 
     def evaluate(gains: dict) -> dict:
         policy.set_gains(gains)
-        env = make_env(cfg, args.episodes, seed=args.seed, randomization=rand, purpose="tune")
-        try:
-            return score(evaluate_policy(env, policy, args.episodes, int(cfg.env.episode_steps)), cfg)
-        finally:
-            env.close()
+        return score(tune_episodes(cfg, policy, args.episodes, args.seed, rand), cfg)
 
     def objective(u: np.ndarray) -> float:
         gains = gains_of(u)

@@ -130,14 +130,9 @@ def load(path, cfg=None) -> dict:
         raise CheckpointError(f"checkpoint {path}: trained on another robot config "
                               "(robot.* differs); use the checkpoint's own config")
     if cfg is not None:
-        # A residual about the classical controller means something only with its gains.
-        from lunar_exp.rl.impedance import GAINS
-
-        based = _select(ckpt["config"], "task.action.base") == "impedance"
-        for key in MEANING + (tuple(f"controller.{g}" for g in GAINS) if based else ()):
-            mine, theirs = OmegaConf.select(cfg, key), _select(ckpt["config"], key)
-            mine = MEANING_DEFAULTS.get(key) if mine is None else mine
-            theirs = MEANING_DEFAULTS.get(key) if theirs is None else theirs
+        for key in _meaning_keys(ckpt["config"]):
+            mine = _with_default(key, OmegaConf.select(cfg, key))
+            theirs = _with_default(key, _select(ckpt["config"], key))
             mine = OmegaConf.to_container(mine, resolve=True) if OmegaConf.is_config(mine) else mine
             if mine != theirs:
                 raise CheckpointError(f"checkpoint {path}: trained with {key}={theirs}, this "
@@ -145,19 +140,25 @@ def load(path, cfg=None) -> dict:
     return ckpt
 
 
-def meaning_overrides(config: dict) -> list[str]:
-    """A checkpoint's config -> the Hydra overrides of what gives its actions their meaning
-    (MEANING, and the controller's gains on base=impedance): an env built with them is one
-    the policy was trained for."""
+def _meaning_keys(config: dict) -> tuple[str, ...]:
+    """MEANING, and on base=impedance the controller's gains: a residual about the classical
+    controller means something only with them."""
     from lunar_exp.rl.impedance import GAINS
 
-    keys = list(MEANING)
-    if _select(config, "task.action.base") == "impedance":
-        keys += [f"controller.{g}" for g in GAINS]
+    based = _select(config, "task.action.base") == "impedance"
+    return MEANING + (tuple(f"controller.{g}" for g in GAINS) if based else ())
+
+
+def _with_default(key: str, value):
+    return MEANING_DEFAULTS.get(key) if value is None else value
+
+
+def meaning_overrides(config: dict) -> list[str]:
+    """A checkpoint's config -> the Hydra overrides of what gives its actions their meaning
+    (`_meaning_keys`): an env built with them is one the policy was trained for."""
     out = []
-    for key in keys:
-        value = _select(config, key)
-        value = MEANING_DEFAULTS.get(key) if value is None else value
+    for key in _meaning_keys(config):
+        value = _with_default(key, _select(config, key))
         if value is not None:
             out.append(f"{key}={str(value).lower() if isinstance(value, bool) else value}")
     return out
