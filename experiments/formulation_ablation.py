@@ -8,6 +8,8 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
   peaks        reward                                   paper | peak_led (conf/reward/peak_led.yaml)
                task.action.base                         nominal | impedance (a residual about
                                                         the classical controller)
+  barrier      reward                                   peak_led, its barrier rising past the cap
+               task.action.base                         impedance  (paper's row: the peaks study)
 
 Run: python experiments/formulation_ablation.py --study peaks [--seeds 0,1] [--frames 300000]
 Writes experiments/results/<study dir>/report.md and learning_curves.png.
@@ -25,8 +27,12 @@ STUDIES = {   # name -> (axes, results dir, default frames)
                      "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}",
                      "task.action.base=nominal"),             # as it ran, before the base
                     "formulation_ablation", 200_000),
-    "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance"),
+    "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance",
+               *(f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
+                 for p in ("cap=0.99", "beyond_cap=flat"))),      # as it ran, before "barrier"
               "peak_ablation", 300_000),
+X
+                "peak_barrier", 300_000),                                # rising past its cap
 }
 
 

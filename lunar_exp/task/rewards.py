@@ -56,37 +56,44 @@ def _gate(ctx: StepContext, gated: bool) -> np.ndarray:
     return ctx.contact_fraction if gated else 1.0
 
 
-BARRIER_SHAPES = ("log", "quadratic")
+BARRIER_CHOICES = {                 # barrier parameter -> its allowed values
+    "shape": ("log", "quadratic"),
+    "span": ("abort", "limit"),
+    "beyond_cap": ("flat", "linear"),
+}
 
 
-BARRIER_SPANS = ("abort", "limit")
-
-
-def _barrier(x, limit, abort, shape, cap, span):
+def _barrier(x, limit, abort, shape, cap, span, beyond_cap):
     """0 below the limit, rising above it. With u = (x - limit)/s, the excess in units of the
     span s (abort: s = abort - limit, u = 1 at the abort; limit: s = limit, u = 1 at twice
     the limit): log: -log(1 - min(u, cap)), the interior-point barrier (slope 1 right at the
-    limit, large as u nears 1); quadratic: min(u, 1)^2 (flat at the limit)."""
-    if span not in BARRIER_SPANS:
-        raise ValueError(f"barrier span {span!r}: allowed {BARRIER_SPANS}")
+    limit, large as u nears 1); quadratic: min(u, 1)^2 (flat at the limit). beyond_cap (log
+    only): flat keeps the value at the cap for larger u; linear continues along the tangent
+    there, -log(1 - cap) + (u - cap)/(1 - cap), so a larger excess always costs more."""
+    for key, value in (("shape", shape), ("span", span), ("beyond_cap", beyond_cap)):
+        if value not in BARRIER_CHOICES[key]:
+            raise ValueError(f"barrier {key} {value!r}: allowed {BARRIER_CHOICES[key]}")
     u = np.clip((x - limit) / ((abort if span == "abort" else 2 * limit) - limit), 0.0, None)
-    if shape == "log":
-        return -np.log1p(-np.minimum(u, cap))
     if shape == "quadratic":
         return np.minimum(u, 1.0) ** 2
-    raise ValueError(f"barrier shape {shape!r}: allowed {BARRIER_SHAPES}")
+    at_cap = -np.log1p(-np.minimum(u, cap))
+    if beyond_cap == "flat":
+        return at_cap
+    return at_cap + np.maximum(u - cap, 0.0) / (1.0 - cap)
 
 
 def alive(ctx):
     return np.ones_like(ctx.v_n)
 
 
-def lin_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort"):
-    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort, shape, cap, span)
+def lin_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort",
+                    beyond_cap: str = "flat"):
+    return _barrier(ctx.step_lin_acc, ctx.lin_limit, ctx.lin_abort, shape, cap, span, beyond_cap)
 
 
-def ang_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort"):
-    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort, shape, cap, span)
+def ang_acc_barrier(ctx, shape: str = "log", cap: float = 0.99, span: str = "abort",
+                    beyond_cap: str = "flat"):
+    return _barrier(ctx.step_ang_acc, ctx.ang_limit, ctx.ang_abort, shape, cap, span, beyond_cap)
 
 
 def step_peak_lin_acc(ctx):
@@ -202,12 +209,12 @@ class RewardFunction:
                 if p not in allowed:
                     raise ValueError(f"reward.terms.{name}.params.{p}: unknown parameter; "
                                      f"allowed: {allowed}")
-            if params.get("shape", "log") not in BARRIER_SHAPES:
-                raise ValueError(f"reward.terms.{name}.params.shape={params['shape']!r}: "
-                                 f"allowed {list(BARRIER_SHAPES)}")
-            if params.get("span", "abort") not in BARRIER_SPANS:
-                raise ValueError(f"reward.terms.{name}.params.span={params['span']!r}: "
-                                 f"allowed {list(BARRIER_SPANS)}")
+            for p, choices in BARRIER_CHOICES.items():
+                if p in params and params[p] not in choices:
+                    raise ValueError(f"reward.terms.{name}.params.{p}={params[p]!r}: "
+                                     f"allowed {list(choices)}")
+            if "cap" in params and _finite_number(params["cap"]) and not 0 < params["cap"] < 1:
+                raise ValueError(f"reward.terms.{name}.params.cap={params['cap']}: must be in (0, 1)")
             weight = entry.get("weight")
             if not _finite_number(weight):
                 raise ValueError(f"reward.terms.{name}.weight={weight!r}: must be a finite number")
