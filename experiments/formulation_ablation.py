@@ -31,8 +31,8 @@ STUDIES = {   # name -> (axes, results dir, default frames)
                *(f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
                  for p in ("cap=0.99", "beyond_cap=flat"))),      # as it ran, before "barrier"
               "peak_ablation", 300_000),
-X
-                "peak_barrier", 300_000),                                # rising past its cap
+    "barrier": (("reward=peak_led", "task.action.base=impedance"),   # peak_led's barrier rising
+                "peak_barrier", 300_000),                          # past its cap; paper: "peaks"
 }
 
 
