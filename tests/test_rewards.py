@@ -96,6 +96,34 @@ def test_barrier_span_sets_its_unit(cfg, span, u):
     assert parts["lin_acc_barrier"][0] == pytest.approx(-50.0 * -math.log(1 - u))
 
 
+def test_barrier_beyond_cap_linear_keeps_rising(cfg):
+    """beyond_cap=linear: the log barrier up to the cap, then its tangent there; flat keeps
+    the cap's value, so two peaks above the cap cost the same."""
+    plain = OmegaConf.create(OmegaConf.to_container(cfg.reward))
+    lin = OmegaConf.merge(plain, {"terms": {"lin_acc_barrier": {"params": {
+        "span": "limit", "cap": 0.5, "beyond_cap": "linear"}}}})
+    flat = OmegaConf.merge(lin, {"terms": {"lin_acc_barrier": {"params": {"beyond_cap": "flat"}}}})
+    x = np.array([2.5, 3.0, 4.0, 6.0])                 # u = 0.25, 0.5, 1.0, 2.0
+    _, p_lin = RewardFunction(lin, 0.02)(ctx(step_lin_acc=x))
+    _, p_flat = RewardFunction(flat, 0.02)(ctx(step_lin_acc=x))
+    at_cap = -math.log(0.5)
+    expected = [-math.log(0.75), at_cap, at_cap + 0.5 / 0.5, at_cap + 1.5 / 0.5]
+    assert p_lin["lin_acc_barrier"] == pytest.approx(-50.0 * np.array(expected))
+    assert p_flat["lin_acc_barrier"] == pytest.approx(-50.0 * np.array(expected[:2] + [at_cap] * 2))
+
+
+def test_peak_led_barrier_orders_every_peak(cfg):
+    """conf/reward/peak_led.yaml: a larger step peak always costs more, up to the abort."""
+    from lunar_exp.config import compose
+
+    peak_led = compose(["reward=peak_led"]).reward
+    u = np.linspace(0.01, 1.0, 30)                      # from just above the limit to the abort
+    _, parts = RewardFunction(peak_led, 0.02)(ctx(step_lin_acc=2.0 + 8.2 * u,
+                                                  step_ang_acc=12.0 + 18.0 * u))
+    for term in ("lin_acc_barrier", "ang_acc_barrier"):
+        assert (np.diff(parts[term]) < 0).all(), term
+
+
 def test_contact_gate_scales_stabilization_terms(cfg):
     fn = paper_terms(cfg)
     half = np.array([[True, True, False, False]])
@@ -121,6 +149,8 @@ def test_dt_scaling_applies_to_dense_terms_only(cfg):
     ({"terms": {"torque_effort": {"params": {"scale": 0.0}}}}, "reward.terms.torque_effort.params.scale"),
     ({"terms": {"height_barrier": {"params": {"floor": True}}}}, "reward.terms.height_barrier.params.floor"),
     ({"terms": {"lin_acc_barrier": {"params": {"span": "stroke"}}}}, "reward.terms.lin_acc_barrier.params.span"),
+    ({"terms": {"ang_acc_barrier": {"params": {"beyond_cap": "steep"}}}}, "reward.terms.ang_acc_barrier.params.beyond_cap"),
+    ({"terms": {"lin_acc_barrier": {"params": {"cap": 1.0}}}}, "reward.terms.lin_acc_barrier.params.cap"),
 ])
 def test_bad_reward_config_refused(cfg, patch, needle):
     bad = OmegaConf.merge(OmegaConf.to_container(cfg.reward), patch)

@@ -1,0 +1,122 @@
+"""How soft can a landing be? The stroke bound on the episode peak, and where the measured
+peaks come from (issue 14: "if a target proves physically out of reach, show the bound").
+
+For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them):
+
+* Stroke bound. Any deceleration that stops the body's normal speed v over a travel s has a
+  peak of at least v^2 / (2 s). v and the clearance c are read at the last control step
+  before the first foot contact (both underestimate their touchdown values, so the bound
+  stays a lower bound). `strike`: s = c (the body's underside reaches the support plane);
+  `window`: s = c - task.success.min_clearance (the body never dips below the clearance the
+  success window asks).
+* Where each policy's episode peak comes from: the impact measure per physics substep split
+  into contact onsets (the first `--onset-ms` of every touchdown of any foot) and the rest
+  (the legs braking, standing).
+
+Run: python experiments/impact_bound.py [--episodes 64] [--scenario random]
+       [--checkpoint policies/residual_impedance.pt]
+Writes experiments/results/impact_bound_<scenario>.{json,md}.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from common import RESULTS
+
+from lunar_exp.config import compose
+from lunar_exp.sim import names as N
+
+
+def episode_row(rec, min_clearance: float, onset_substeps: int) -> dict:
+    force = rec.stack([N.s_foot_touch(leg) for leg in N.LEGS])          # (T*S, 4)
+    on = force > rec.contact_threshold
+    starts = on & ~np.vstack([np.zeros((1, on.shape[1]), bool), on[:-1]])
+    onset = np.zeros(len(on), bool)
+    for k in np.flatnonzero(starts.any(1)):
+        onset[k:k + onset_substeps] = True
+    first_step = int(np.flatnonzero(rec.info["contact_count"] > 0)[0]) if on.any() else None
+    lin = rec.lin_acc
+    row = {"peak": float(lin.max()), "onset_peak": float(lin[onset].max(initial=0.0)),
+           "rest_peak": float(lin[~onset].max(initial=0.0)),
+           "success": bool(rec.info["success"].any()),
+           "onsets": int(starts.sum())}
+    if first_step is not None and first_step > 0:
+        v = max(-float(rec.info["v_n"][first_step - 1]), 0.0)
+        c = float(rec.info["clearance"][first_step - 1])
+        row.update(v_td=v, c_td=c, bound_strike=v * v / (2 * c),
+                   bound_window=v * v / (2 * max(c - min_clearance, 1e-6)))
+    return row
+
+
+def summary(rows: list[dict], limit: float) -> dict:
+    out = {}
+    for key in ("peak", "onset_peak", "rest_peak", "bound_strike", "bound_window", "v_td", "c_td"):
+        x = np.array([r[key] for r in rows if key in r])
+        if len(x):
+            out[key] = {"median": float(np.median(x)), "p95": float(np.quantile(x, 0.95)),
+                        "share_le_limit": float(np.mean(x <= limit))}
+    out["success"] = float(np.mean([r["success"] for r in rows]))
+    out["onset_sets_peak"] = float(np.mean([r["onset_peak"] >= r["rest_peak"] for r in rows]))
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--scenario", default="random")
+    p.add_argument("--checkpoint", default="policies/residual_impedance.pt")
+    p.add_argument("--onset-ms", type=float, default=10.0)
+    args = p.parse_args()
+
+    from lunar_exp.analysis.record import record_episode
+    from lunar_exp.envs.factory import scenario_randomization
+    from lunar_exp.evaluate import load_policy, policy_config
+
+    cfg = compose([f"scenario={args.scenario}", "policy=checkpoint",
+                   f"checkpoint={args.checkpoint}"], config_name="evaluate")
+    rand = scenario_randomization(cfg)
+    onset_substeps = max(1, round(args.onset_ms / 1000 / cfg.env.physics_timestep))
+    limit = float(cfg.task.limits.lin_acc.limit)
+    result = {"scenario": args.scenario, "episodes": args.episodes, "seed": int(cfg.seed),
+              "onset_ms": args.onset_ms, "limit": limit, "policies": {}}
+    for which in ("nominal", "impedance", args.checkpoint):
+        policy, desc = load_policy(cfg, which)
+        rows = [episode_row(record_episode(policy_config(cfg, which), policy, rand, seed=cfg.seed,
+                                           purpose="eval", stream=i),
+                            float(cfg.task.success.min_clearance), onset_substeps)
+                for i in range(args.episodes)]
+        result["policies"][desc] = {"summary": summary(rows, limit), "episodes": rows}
+        print(desc, json.dumps(result["policies"][desc]["summary"]["peak"]), flush=True)
+    out = RESULTS / f"impact_bound_{args.scenario}"
+    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
+    out.with_suffix(".md").write_text(markdown(result))
+    print(markdown(result))
+
+
+def markdown(result: dict) -> str:
+    lim = result["limit"]
+    lines = [f"# Impact bound, {result['scenario']} ({result['episodes']} evaluation episodes, "
+             f"seed {result['seed']})", "",
+             f"Medians over episodes (m/s^2); in brackets the share <= the {lim} m/s^2 limit. "
+             f"Onsets: the first {result['onset_ms']:g} ms of every foot touchdown.", "",
+             "| policy | success | episode peak | peak at onsets | peak elsewhere | "
+             "onset sets the peak | stroke bound (strike) | stroke bound (window) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for desc, r in result["policies"].items():
+        s = r["summary"]
+        cell = lambda k: f"{s[k]['median']:.2f} ({s[k]['share_le_limit']:.2f})" if k in s else "-"
+        lines.append(f"| {desc} | {s['success']:.2f} | {cell('peak')} | {cell('onset_peak')} | "
+                     f"{cell('rest_peak')} | {s['onset_sets_peak']:.2f} | {cell('bound_strike')} | "
+                     f"{cell('bound_window')} |")
+    first = next(iter(result["policies"].values()))["summary"]
+    lines += ["", f"Touchdown (the last control step before the first contact): normal speed "
+              f"median {first['v_td']['median']:.2f} m/s (p95 {first['v_td']['p95']:.2f}), "
+              f"clearance median {first['c_td']['median']:.2f} m."]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
