@@ -10,6 +10,8 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
                                                         the classical controller)
   barrier      reward                                   peak_led, its barrier rising past the cap
                task.action.base                         impedance  (paper's row: the peaks study)
+  lr           algo.lr                                  1e-4 | 3e-5 (3e-4: the barrier study), on
+                                                        peak_led about the impedance controller
 
 Run: python experiments/formulation_ablation.py --study peaks [--seeds 0,1] [--frames 300000]
 Writes experiments/results/<study dir>/report.md and learning_curves.png.
@@ -33,6 +35,8 @@ STUDIES = {   # name -> (axes, results dir, default frames)
               "peak_ablation", 300_000),
     "barrier": (("reward=peak_led", "task.action.base=impedance"),   # peak_led's barrier rising
                 "peak_barrier", 300_000),                          # past its cap; paper: "peaks"
+    "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5"),
+           "peak_lr", 300_000),                                       # 3e-4: the "barrier" study
 }
 
 
