@@ -4,7 +4,9 @@ defaults:
   - env: paper
   - task: paper
   - randomization: paper
-  - reward: paper               # after randomization: an ablation may override it
+  - reward: peak_led            # the paper's table with our scalings (docs/formulation.md
+                                # "Residual base and peak-led scaling"); reward=paper: as scaled
+                                # before. After randomization: an ablation may override it
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
   - video: default            # rendering of landings (evaluate video=true, eval.video_every)

@@ -14,8 +14,9 @@ target_kl: 0.12             # the epoch loop stops once approx KL exceeds it
 entropy_coef: 0.0
 value_coef: 0.5
 max_grad_norm: 0.5
-lr: 3.0e-4                  # not in the paper: Adam's usual PPO rate
-total_frames: 1_200_000     # not in the paper: ~3,000 episodes of 400 steps, ~25 min on 2 CPU
+lr: 1.0e-4                  # not in the paper: chosen by the lr study (docs/formulation.md
+                            # "Learning rate"): 3e-4 made the residual worse than its base
+total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps, ~10-15 min on 2 CPU
                             # cores (issue 14's budget: a seed in <= 30 min, evaluations included)
 init_std: 0.1               # initial action std: small, so exploring stays near the nominal landing
 reward_scale: 0.01          # PPO learns from reward x this (returns of order 1); logs are unscaled
