@@ -8,6 +8,14 @@ from lunar_exp.task import rewards as RW
 from lunar_exp.task.rewards import RewardFunction, StepContext
 
 
+@pytest.fixture
+def cfg():
+    """The paper's table as the tests below read it (the default reward is peak_led)."""
+    from lunar_exp.config import compose
+
+    return compose(["reward=paper"])
+
+
 def ctx(**over):
     """A quiet, fully supported robot at rest; override fields to excite one term."""
     B = 1
