@@ -30,3 +30,12 @@ def test_ablations_change_what_they_say():
     assert compose(["reward=end_to_end"]).task.action.residual is False
     for v in ("world_frame", "no_dr", "end_to_end"):
         assert active(compose([f"reward={v}"])) == paper
+
+
+def test_ablations_remove_from_the_default_reward():
+    """Each variant is the default reward (peak_led's scalings) minus what it names."""
+    base = compose([]).reward.terms
+    for v in ("no_peak_growth", "no_gating", "world_frame", "no_dr", "end_to_end"):
+        terms = compose([f"reward={v}"]).reward.terms
+        assert terms.torque_effort == base.torque_effort and \
+            terms.height_barrier == base.height_barrier, v

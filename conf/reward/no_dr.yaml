@@ -1,6 +1,6 @@
 # @package _global_
-# Ablation: the paper's reward, trained without domain randomization.
+# Ablation: the default reward, trained without domain randomization.
 defaults:
-  - /reward/paper@reward
+  - /reward/peak_led@reward      # the default reward
   - override /randomization: none
   - _self_

@@ -1,6 +1,6 @@
 # Ablation: stabilization terms charged before touchdown too (no contact gate, paper 4.4).
 defaults:
-  - paper
+  - peak_led                    # the default reward, minus what this variant removes
   - _self_
 terms:
   normal_velocity:     {params: {gated: false}}

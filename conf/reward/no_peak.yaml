@@ -1,7 +1,7 @@
 # Ablation: no impact-peak penalties at all (paper 5.3.3): barriers, step peaks, peak growth
 # and terminal peaks removed (null removes a term).
 defaults:
-  - paper
+  - peak_led                    # the default reward, minus what this variant removes
   - _self_
 terms:
   lin_acc_barrier: null

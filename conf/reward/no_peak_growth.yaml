@@ -1,6 +1,6 @@
 # Ablation: no episode-peak growth penalty (paper 5.2.2).
 defaults:
-  - paper
+  - peak_led                    # the default reward, minus what this variant removes
   - _self_
 terms:
   peak_growth_lin: null

@@ -1,7 +1,7 @@
 # @package _global_
-# Ablation: the paper's reward with world-frame observations instead of terrain-aware ones.
+# Ablation: the default reward with world-frame observations instead of terrain-aware ones.
 defaults:
-  - /reward/paper@reward
+  - /reward/peak_led@reward      # the default reward
   - _self_
 task:
   observation:
