@@ -332,9 +332,11 @@ def validate(cfg, config_name: str | None = None) -> None:
                         ("extension", -0.5, 0.5), ("retraction", 0, 1), ("retraction_start", 0, None),
                         ("attitude_gain", None, None), ("attitude_rate_gain", None, None)):
         _num(cfg, f"controller.{key}", lo=lo, hi=hi)      # the classical baseline's gains
-    from lunar_exp.task.impact import MEASURES
+    from lunar_exp.task.impact import MEASURES, WINDOWS
     if task.impact_measure not in MEASURES:
         raise ConfigError(f"task.impact_measure={task.impact_measure!r}: allowed {list(MEASURES)}")
+    if task.impact_window not in WINDOWS:
+        raise ConfigError(f"task.impact_window={task.impact_window!r}: allowed {list(WINDOWS)}")
     if task.observation.frame not in ("terrain", "world"):
         raise ConfigError(f"task.observation.frame={task.observation.frame!r}: allowed "
                           "['terrain', 'world']")

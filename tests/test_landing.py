@@ -44,6 +44,26 @@ def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
     assert r.terms["peak_growth_lin"][0] == 0.0
 
 
+def test_control_step_window_reads_the_step_mean(make_cfg):
+    """task.impact_window=control_step: the peaks read each control step's mean acceleration,
+    so a 2 ms spike counts a tenth and a sustained braking in full, linear and angular alike."""
+    cfg = make_cfg(*TC1, "task.impact_window=control_step")
+    logic, layout, sd = logic_at_start(cfg)
+    lin, ang = layout.slices[N.S_LINACC], layout.slices[N.S_ANGACC]
+    sd[:, :, lin] = [0.0, 0.0, cfg.env.gravity]
+    sd[:, :, ang] = 0.0
+    sd[0, 3, lin] = [0.0, 0.0, cfg.env.gravity + 8.0]  # one 2 ms spike of 8 m/s^2
+    sd[0, 3, ang] = [0.0, 40.0, 0.0]                   # and of 40 rad/s^2
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.info["step_lin_acc"][0] == pytest.approx(0.8)
+    assert r.info["step_ang_acc"][0] == pytest.approx(4.0)
+    assert logic.substep_lin_acc[0] == pytest.approx(np.full(10, 0.8))
+    sd[0, :, lin] = [0.0, 0.0, cfg.env.gravity + 1.5]  # braking 1.5 m/s^2 over the whole step
+    r = logic.step(np.zeros((1, 12)), sd)
+    assert r.info["step_lin_acc"][0] == pytest.approx(1.5)
+    assert r.info["peak_lin_acc"][0] == pytest.approx(1.5)
+
+
 def test_abort_threshold_terminates_with_cause(make_cfg):
     cfg = make_cfg(*TC1)
     logic, layout, sd = logic_at_start(cfg)

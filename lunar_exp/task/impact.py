@@ -15,6 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
+# Over what the step peaks are taken (`task.impact_window`; docs/formulation.md "Peaks"):
+#   substep       every physics substep (2 ms): contact transients of a few ms count in full.
+#   control_step  the mean acceleration over each control step (20 ms, a boxcar filter with
+#                 its first zero at the control rate): what the 50 Hz loop can act on.
+WINDOWS = ("substep", "control_step")
+
 def kinematic(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
     """acc (B, S, 3) world, n (B, 3) unit, touched (B, S) bool -> (B, S) m/s^2."""
     return np.sqrt((acc * acc).sum(-1))
@@ -28,6 +34,16 @@ def braking(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
 
 
 MEASURES = {"braking": braking, "kinematic": kinematic}
+
+
+def windowed(acc: np.ndarray, window: str) -> np.ndarray:
+    """acc (B, S, 3) -> the accelerations the peaks read under `window`, (B, S, 3): as they
+    are, or each control step's mean repeated over its substeps."""
+    if window == "substep":
+        return acc
+    if window == "control_step":
+        return np.broadcast_to(acc.mean(1, keepdims=True), acc.shape)
+    raise ValueError(f"task.impact_window={window!r}: allowed {list(WINDOWS)}")
 
 
 def measure(name: str):

@@ -17,7 +17,7 @@ from lunar_exp.sim import robot_params as R
 from lunar_exp.task import geometry as G
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
-from lunar_exp.task.impact import measure as impact_measure
+from lunar_exp.task.impact import measure as impact_measure, windowed
 from lunar_exp.task.rewards import RewardFunction, StepContext
 from lunar_exp.task.signals import SensorLayout, Signals, extract
 from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failure_cause
@@ -96,6 +96,7 @@ class LandingLogic:
         self.gravity = float(cfg.env.gravity)
         self.limits = Limits.from_config(cfg)
         self.impact = impact_measure(cfg.task.impact_measure)
+        self.impact_window = cfg.task.impact_window
         self.layout = layout
         self.B = batch
         self.dt = cfg.env.control_timestep
@@ -226,13 +227,15 @@ class LandingLogic:
         geo = self._geometry(sig, rows)
         self.step_count += 1
 
-        # Episode peaks over every physics substep: impacts last a few milliseconds.
+        # Step peaks over every physics substep (impacts last a few milliseconds) or over the
+        # control step's mean acceleration (task.impact_window).
         thr = t.observation.contact_force_threshold
         touched = self.touched[:, None] | np.logical_or.accumulate(
             (sig.foot_force > thr).any(-1), axis=1)                 # (B, S) since touchdown
-        self.substep_lin_acc = self.impact(sig.lin_acc, geo.n, touched)   # (B, S), analysis
+        lin = windowed(sig.lin_acc, self.impact_window)
+        self.substep_lin_acc = self.impact(lin, geo.n, touched)       # (B, S), analysis
         step_lin = self.substep_lin_acc.max(1)
-        step_ang = sig.ang_acc.max(1)
+        step_ang = np.linalg.norm(windowed(sig.ang_acc, self.impact_window), axis=-1).max(1)
         new_lin, new_ang = np.maximum(self.peak_lin, step_lin), np.maximum(self.peak_ang, step_ang)
         growth_lin, growth_ang = new_lin - self.peak_lin, new_ang - self.peak_ang
         self.peak_lin, self.peak_ang = new_lin, new_ang

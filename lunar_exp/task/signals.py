@@ -64,7 +64,7 @@ class SensorLayout:
 class Signals:
     """What one control step measured, batched (B = envs, S = physics substeps)."""
     lin_acc: np.ndarray        # (B, S, 3) body acceleration, world, gravity removed, m/s^2
-    ang_acc: np.ndarray        # (B, S) |alpha| of the body, rad/s^2
+    ang_acc: np.ndarray        # (B, S, 3) alpha of the body, world, rad/s^2
     foot_force: np.ndarray     # (B, S, 4) foot normal force, N
     torque: np.ndarray         # (B, S, 12) applied joint torques, N m
     torso_touch: np.ndarray    # (B, S) body-terrain normal force, N
@@ -96,7 +96,7 @@ def extract(layout: SensorLayout, sd: np.ndarray, gravity: float) -> Signals:
     g_up = np.array([0.0, 0.0, gravity])  # framelinacc reads +g at rest: remove it
     return Signals(
         lin_acc=layout.get(sd, N.S_LINACC) - g_up,
-        ang_acc=np.linalg.norm(layout.get(sd, N.S_ANGACC), axis=-1),
+        ang_acc=layout.get(sd, N.S_ANGACC),
         foot_force=layout.stack(sd, _FOOT_TOUCH),
         torque=layout.stack(sd, _TORQUE),
         torso_touch=layout.get(sd, N.S_TORSO_TOUCH)[..., 0],
