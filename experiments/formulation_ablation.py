@@ -12,6 +12,11 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
                task.action.base                         impedance  (paper's row: the peaks study)
   lr           algo.lr                                  1e-4 | 3e-5 (3e-4: the barrier study), on
                                                         peak_led about the impedance controller
+  paper_lr     reward                                   paper at algo.lr 1e-4 about the impedance
+                                                        controller (peak_led's row: the lr study)
+
+The studies run before a default changed pin what they ran with ("as it ran"): the paper
+reward and algo.lr 3e-4 (the defaults are now peak_led and 1e-4).
 
 Run: python experiments/formulation_ablation.py --study peaks [--seeds 0,1] [--frames 300000]
 Writes experiments/results/<study dir>/report.md and learning_curves.png.
@@ -24,19 +29,23 @@ from common import RESULTS, ROOT, sweep
 
 from lunar_exp.report import main as report
 
+AS_RAN = ("algo.lr=3e-4",)     # the learning rate of every study before the "lr" study
+
 STUDIES = {   # name -> (axes, results dir, default frames)
     "termination": (("task.success.terminate=true,false",
                      "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}",
-                     "task.action.base=nominal"),             # as it ran, before the base
+                     "reward=paper", "task.action.base=nominal", *AS_RAN),   # before the base
                     "formulation_ablation", 200_000),
     "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance",
                *(f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
-                 for p in ("cap=0.99", "beyond_cap=flat"))),      # as it ran, before "barrier"
+                 for p in ("cap=0.99", "beyond_cap=flat")), *AS_RAN),   # before "barrier"
               "peak_ablation", 300_000),
-    "barrier": (("reward=peak_led", "task.action.base=impedance"),   # peak_led's barrier rising
-                "peak_barrier", 300_000),                          # past its cap; paper: "peaks"
+    "barrier": (("reward=peak_led", "task.action.base=impedance", *AS_RAN),  # peak_led's barrier
+                "peak_barrier", 300_000),                  # rising past its cap; paper: "peaks"
     "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5"),
            "peak_lr", 300_000),                                       # 3e-4: the "barrier" study
+    "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4"),
+                 "paper_lr", 300_000),                       # peak_led at 1e-4: the "lr" study
 }
 
 
