@@ -13,7 +13,10 @@ With --ship NAME, the paper variant's best seed (lowest median envelope peak amo
 the highest success) goes to policies/NAME.pt as a policy checkpoint (no optimizer state).
 
 Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
-       [--parallel 2] [--train-only | --no-train] [--ship NAME] [extra train overrides ...]
+       [--parallel 2] [--train-only | --no-train] [--ship NAME] [--name headline]
+       [extra train overrides ...]
+--name keeps a variation of the study apart (e.g. `--name frames_1200k algo.total_frames=1200000`):
+its runs go to runs/<name>, its results to benchmarks/results/<name>.{json,md,png}.
 """
 from __future__ import annotations
 
@@ -188,8 +191,11 @@ def main():
     p.add_argument("--no-train", action="store_true", help="score the runs that finished")
     p.add_argument("--parallel", type=int, default=2, help="training runs (and evaluations) at a time")
     p.add_argument("--ship", metavar="NAME", help="copy the best paper seed to policies/NAME.pt")
+    p.add_argument("--name", default="headline", help="runs/<name>, benchmarks/results/<name>.*")
     p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
     args = p.parse_args()
+    global RUNS     # run_dir and eval_dir read it: one study per process
+    RUNS = ROOT / "runs" / args.name
     seeds = [int(s) for s in args.seeds.split(",")]
     variants = args.variants.split(",")
     if not args.no_train:
@@ -232,7 +238,7 @@ def main():
                       "mean_peak_lin": float(np.mean([e["peak_lin_acc"] for e in eps]))}
                   for b, eps in first.items()}
     OUT.mkdir(parents=True, exist_ok=True)
-    curves(runs, curve_base, OUT / "headline.png", lim)
+    curves(runs, curve_base, OUT / f"{args.name}.png", lim)
 
     cols = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
     head = ("| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
@@ -265,7 +271,8 @@ def main():
     training = [f"* `{k}`: `{v['command']}`, {v['frames']} frames, {v['wall_time_min']} min"
                 for k, v in result["runs"].items()]
     md = ("# Headline: the learned residual against the nominal posture and the classical "
-          "controller\n\n`python benchmarks/headline.py` (all numbers below come from it). "
+          f"controller\n\n`python benchmarks/headline.py {' '.join(sys.argv[1:])}` (all numbers "
+          "below come from it). "
           "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
           "seeds (final checkpoints); shares are of episodes. `paper`: the default command, "
@@ -276,7 +283,7 @@ def main():
           + "\n\n## Reward budget on the envelope (mean per-episode sum of each term)\n\n"
           + "\n".join(budget)
           + "\n\n## Training\n\n" + "\n".join(training)
-          + "\n\n![periodic evaluation against wall-clock](headline.png)\n")
+          + f"\n\n![periodic evaluation against wall-clock]({args.name}.png)\n")
     if args.ship and result["learned"].get("paper", {}).get("random"):
         from lunar_exp.rl.checkpoint import policy_only
 
@@ -288,8 +295,8 @@ def main():
         md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "
                f"`python -m lunar_exp.evaluate checkpoint={shipped.relative_to(ROOT)} "
                "scenario=tc3 episodes=64` reproduces its tc3 row.\n")
-    (OUT / "headline.json").write_text(jsonio.dumps(result, indent=2))
-    (OUT / "headline.md").write_text(md)
+    (OUT / f"{args.name}.json").write_text(jsonio.dumps(result, indent=2))
+    (OUT / f"{args.name}.md").write_text(md)
     print(md)
 
 
