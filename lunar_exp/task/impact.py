@@ -21,6 +21,7 @@ import numpy as np
 #                 its first zero at the control rate): what the 50 Hz loop can act on.
 WINDOWS = ("substep", "control_step")
 
+
 def kinematic(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
     """acc (B, S, 3) world, n (B, 3) unit, touched (B, S) bool -> (B, S) m/s^2."""
     return np.sqrt((acc * acc).sum(-1))
