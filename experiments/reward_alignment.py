@@ -11,28 +11,33 @@ velocity matching (retraction 0: stiffer at touchdown) and with half its stiffne
 optionally learned checkpoints (--checkpoint NAME=PATH, each on the base it was trained on).
 
 Run: python experiments/reward_alignment.py [--episodes 32] [--checkpoint shipped=policies/x.pt]
+(a relative checkpoint path is read from the repository root)
 Writes experiments/results/reward_alignment.{json,md}.
 """
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
-from common import RESULTS, tune_episodes
+from common import RESULTS, ROOT, tune_episodes
 
 from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.evaluate import load_policy, policy_config
 from lunar_exp.rl import checkpoint as ckpt_io
 
-VARIANTS = {   # name -> reward overrides
-    "paper (before)": [],
-    "span limit": ["reward.terms.lin_acc_barrier.params.span=limit",
+FLAT_CAP = [f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
+            for p in ("cap=0.99", "beyond_cap=flat")]
+VARIANTS = {   # name -> reward overrides (each names its reward: the default is now peak_led)
+    "paper (before)": ["reward=paper"],
+    "span limit": ["reward=paper", "reward.terms.lin_acc_barrier.params.span=limit",
                    "reward.terms.ang_acc_barrier.params.span=limit"],
-    "floor 0.05 + torque fraction": ["reward.terms.height_barrier.params.floor=0.05",
+    "floor 0.05 + torque fraction": ["reward=paper", "reward.terms.height_barrier.params.floor=0.05",
                                      "reward.terms.torque_effort.params.scale="
                                      "${robot.pd.torque_limit}"],
+    "peak_led, flat cap (first version)": ["reward=peak_led", *FLAT_CAP],
     "peak_led": ["reward=peak_led"],
 }
 POLICIES = {   # name -> overrides selecting it
@@ -68,6 +73,7 @@ def main():
                                              f"controller.stiffness_scale={stiffness / 2}"]
     for spec in args.checkpoint:
         name, _, path = spec.partition("=")
+        path = str(ROOT / path) if not Path(path).is_absolute() else path   # from any cwd
         base = ckpt_io.load(path)["config"]["task"]["action"].get("base", "nominal")
         policies[name] = ["policy=checkpoint", f"checkpoint={path}", f"task.action.base={base}"]
     table = {v: {name: score([*pol, *rew], args.episodes, args.seed)
