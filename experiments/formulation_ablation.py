@@ -14,6 +14,10 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
                                                         peak_led about the impedance controller
   paper_lr     reward                                   paper at algo.lr 1e-4 about the impedance
                                                         controller (peak_led's row: the lr study)
+  batch        algo.frames_per_batch                    8192 (~20 landings per update, against
+                                                        ~5 at the table's 2048; the same 2048
+                                                        minibatches, so as many gradient steps
+                                                        per frame), defaults otherwise
 
 The studies run before a default changed pin what they ran with ("as it ran"): the paper
 reward and algo.lr 3e-4 (the defaults are now peak_led and 1e-4).
@@ -46,6 +50,8 @@ STUDIES = {   # name -> (axes, results dir, default frames)
            "peak_lr", 300_000),                                       # 3e-4: the "barrier" study
     "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4"),
                  "paper_lr", 300_000),                       # peak_led at 1e-4: the "lr" study
+    "batch": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4",
+               "algo.frames_per_batch=8192"), "batch", 300_000),     # 2048: the "lr" study
 }
 
 
