@@ -45,6 +45,23 @@ def test_two_iterations_change_parameters_and_normalizer(trained):
     assert "loss/objective" not in rows[0] and "loss/objective" in rows[1]
 
 
+def test_learning_rate_schedule_sets_and_logs_the_rate(trained, tmp_path):
+    from lunar_exp.rl.algorithms import make_algorithm
+
+    cfg, d, _ = trained
+    lr = float(cfg.algo.lr)
+    rows = [json.loads(l) for l in open(d / "metrics.jsonl")]
+    assert [r["lr"] for r in rows] == pytest.approx([lr, lr])          # constant, the default
+    linear = compose([*SMOKE, "algo.lr_schedule=linear"])
+    algo = make_algorithm(linear.algo, obs_size(), torch.device("cpu"))
+    assert algo.set_progress(0.25) == pytest.approx(0.75 * lr)
+    assert all(g["lr"] == pytest.approx(0.75 * lr) for g in algo.optimizer.param_groups)
+    assert algo.set_progress(1.5) == 0.0
+    run(linear, tmp_path / "linear", progress=False)    # 2 batches of 512: at 0 and 1/2 of 1024
+    rows = [json.loads(l) for l in open(tmp_path / "linear" / "metrics.jsonl")]
+    assert [r["lr"] for r in rows] == pytest.approx([lr, 0.5 * lr])
+
+
 def test_checkpoint_restores_actor_and_normalizer(trained):
     cfg, d, _ = trained
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)

@@ -16,6 +16,7 @@ value_coef: 0.5
 max_grad_norm: 0.5
 lr: 1.0e-4                  # not in the paper: chosen by the lr study (docs/formulation.md
                             # "Learning rate"): 3e-4 made the residual worse than its base
+lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
 total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps, ~10-15 min on 2 CPU
                             # cores (issue 14's budget: a seed in <= 30 min, evaluations included)
 init_std: 0.1               # initial action std: small, so exploring stays near the nominal landing

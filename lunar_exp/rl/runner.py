@@ -140,7 +140,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             finished = tracker.update(data)        # episode metrics in the reward's own units
             recent = (recent + finished)[-100:]
             torch.set_num_threads(cfg.threads)
-            stats = algorithm.update(data)
+            lr = algorithm.set_progress(frames / int(algo_cfg.total_frames))
+            stats = {**algorithm.update(data), "lr": lr}
             torch.set_num_threads(algo_cfg.collect_threads)
             frames += data.numel()     # counted once used: a checkpoint never skips a batch
             iteration += 1

@@ -24,6 +24,10 @@ class Algorithm(Protocol):
     def evaluation_policy(self) -> TensorDictModule:
         """The deterministic policy evaluation and export use (observation -> action)."""
 
+    def set_progress(self, fraction: float) -> float:
+        """Before each update: the run is `fraction` of the way through its frames; -> the
+        learning rate it will use (its schedule)."""
+
     def update(self, batch: TensorDict) -> dict:
         """Learn from one collected batch [N, T] (rewards unscaled); returns loss statistics
         for the log (empty when the batch was used otherwise, e.g. to seed a normalizer)."""

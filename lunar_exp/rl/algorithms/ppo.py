@@ -14,6 +14,10 @@ from lunar_exp.rl.algorithms import TrainingDiverged
 from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
 
 
+# algo.lr_schedule -> factor of algo.lr at a fraction of the run's frames
+LR_SCHEDULES = {"constant": lambda f: 1.0, "linear": lambda f: max(0.0, 1.0 - f)}
+
+
 class PPO:
     name = "ppo"
 
@@ -41,6 +45,15 @@ class PPO:
         return self.actor
 
     # ---- learning ------------------------------------------------------------------------
+    def set_progress(self, fraction: float) -> float:
+        """The learning rate for a run `fraction` of the way through its frames
+        (algo.lr_schedule); -> that rate. Set before every update, so a resumed run continues
+        the schedule from its frame count."""
+        lr = float(self.cfg.lr) * LR_SCHEDULES[self.cfg.lr_schedule](fraction)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        return lr
+
     def update(self, data: TensorDict) -> dict:
         data = data.to(self.device)
         if self.normalizer.count > 0:
