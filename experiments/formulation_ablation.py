@@ -18,8 +18,6 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
                                                         ~5 at the table's 2048; the same 2048
                                                         minibatches, so as many gradient steps
                                                         per frame), defaults otherwise
-  authority    task.action.scale_deg                    10 (the residual's reach about its base,
-                                                        against the default 25), defaults otherwise
 
 The studies run before a default changed pin what they ran with ("as it ran"): the paper
 reward and algo.lr 3e-4 (the defaults are now peak_led and 1e-4).
@@ -54,8 +52,6 @@ STUDIES = {   # name -> (axes, results dir, default frames)
                  "paper_lr", 300_000),                       # peak_led at 1e-4: the "lr" study
     "batch": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4",
                "algo.frames_per_batch=8192"), "batch", 300_000),     # 2048: the "lr" study
-    "authority": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4",
-                   "task.action.scale_deg=10"), "authority", 300_000),   # 25: the "lr" study
 }
 
 
