@@ -32,6 +32,7 @@ from tensordict.nn import TensorDictModule
 from common import RESULTS
 
 from lunar_exp.config import compose
+from lunar_exp.rl.impedance import corner_height_error, leg_jacobian
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
@@ -45,15 +46,13 @@ VARIANTS = {
     "peaks over the control-step mean": ["task.impact_window=control_step"],
 }
 STROKE_LAW = dict(c_stop=0.2, a_max=3.0, k_c=10.0, k_v=2.0, m_hat=280.0, k_att=3.0, d_att=1.0,
-                  eta=1.0, retraction=0.3, retraction_start=0.6085)
+                  eta=1.0, retraction=0.3)      # retraction_start: the controller's (conf)
 
 
 class StrokeScheduledPolicy(TensorDictModule):
     """observation -> action of the stroke-scheduled force law (module docstring)."""
 
     def __init__(self, cfg, gains: dict):
-        from lunar_exp.rl.impedance import leg_jacobian
-
         self.g = gains
         jac, hips = leg_jacobian(cfg)
         self.J = torch.tensor(jac, dtype=torch.float32)                   # (4, 2)
@@ -63,6 +62,7 @@ class StrokeScheduledPolicy(TensorDictModule):
         self.knee = torch.tensor([N.JOINTS.index(f"{leg}_knee_pitch") for leg in N.LEGS])
         self.kp, self.kd = float(cfg.robot.pd.kp), float(cfg.robot.pd.kd)
         self.gravity = float(cfg.env.gravity)
+        self.retraction_start = float(cfg.controller.retraction_start)
         self.authority = math.radians(float(cfg.task.action.scale_deg))
         super().__init__(self.act, in_keys=[OBS_KEY], out_keys=["action"])
 
@@ -72,10 +72,7 @@ class StrokeScheduledPolicy(TensorDictModule):
         a_star = torch.where(v > 0, v * v / (2 * (c - g["c_stop"]).clamp(min=0.02)),
                              torch.zeros_like(v)).clamp(max=g["a_max"])
         a_cmd = a_star + g["k_c"] * (g["c_stop"] - c) + g["k_v"] * v
-        roll, pitch = o["roll_pitch"][..., 0:1], o["roll_pitch"][..., 1:2]
-        wx, wy = o["ang_vel"][..., 0:1], o["ang_vel"][..., 1:2]
-        x, y = self.hips[:, 0], self.hips[:, 1]
-        corner, corner_rate = y * roll - x * pitch, y * wx - x * wy    # (..., 4) m, m/s
+        corner, corner_rate = corner_height_error(o, self.hips)         # (..., 4) m, m/s
         contact = o["foot_contact"]
         force = g["m_hat"] * ((self.gravity + a_cmd)[..., None] / 4
                               - g["k_att"] * corner - g["d_att"] * corner_rate)
@@ -86,7 +83,7 @@ class StrokeScheduledPolicy(TensorDictModule):
         keep = 1.0 - g["eta"]                                           # share of Kd cancelled
         d_hip = dev[..., self.hip] + (tau_hip + keep * self.kd * qd[..., self.hip]) / self.kp
         d_knee = dev[..., self.knee] + (tau_knee - tau_hip + keep * self.kd * qd[..., self.knee]) / self.kp
-        retract = g["retraction"] * (g["retraction_start"] - c[..., None]).clamp(min=0.0)
+        retract = g["retraction"] * (self.retraction_start - c[..., None]).clamp(min=0.0)
         on = contact > 0
         d_hip = torch.where(on, d_hip, -retract * self.ext[:, 0])
         d_knee = torch.where(on, d_knee, -retract * self.ext[:, 1])

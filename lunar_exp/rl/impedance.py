@@ -78,6 +78,15 @@ def leg_jacobian(cfg) -> tuple[np.ndarray, np.ndarray]:
     return jac, hips
 
 
+def corner_height_error(o: dict, hips: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Split observation `o`, hips (4, 2) -> how far each body corner sits too high relative to
+    the support frame, y phi - x theta (m), and its rate, y omega_x - x omega_y (m/s): (..., 4)."""
+    roll, pitch = o["roll_pitch"][..., 0:1], o["roll_pitch"][..., 1:2]
+    wx, wy = o["ang_vel"][..., 0:1], o["ang_vel"][..., 1:2]
+    x, y = hips[:, 0], hips[:, 1]
+    return y * roll - x * pitch, y * wx - x * wy
+
+
 class ImpedancePolicy(TensorDictModule):
     """observation -> action of the impedance law above; `gains` maps GAINS to numbers."""
 
@@ -112,11 +121,8 @@ class ImpedancePolicy(TensorDictModule):
         offset = self.ext * (g["extension"] - retract)
         delta = offset + (1 - g["stiffness_scale"]) * (dev - offset) \
             + (1 - g["damping_scale"]) * self.kd_over_kp * qd
-        roll, pitch = o["roll_pitch"][..., 0:1], o["roll_pitch"][..., 1:2]
-        wx, wy = o["ang_vel"][..., 0:1], o["ang_vel"][..., 1:2]
-        x, y = self.hips[:, 0], self.hips[:, 1]
-        u = -g["attitude_gain"] * (y * roll - x * pitch) \
-            - g["attitude_rate_gain"] * (y * wx - x * wy)              # (..., 4) m
+        corner, corner_rate = corner_height_error(o, self.hips)
+        u = -g["attitude_gain"] * corner - g["attitude_rate_gain"] * corner_rate   # (..., 4) m
         touched = o["foot_contact"].amax(-1, keepdim=True)           # level once a foot is down
         delta = delta + (touched * u).repeat_interleave(2, -1) * self.ext
         action = torch.zeros(*obs.shape[:-1], N.N_JOINTS, dtype=obs.dtype)
