@@ -37,6 +37,7 @@ from learning import train_command  # noqa: E402
 from lunar_exp import jsonio  # noqa: E402
 from lunar_exp.config import compose  # noqa: E402
 from lunar_exp.evaluate import evaluate  # noqa: E402
+from lunar_exp.report import baseline_rows  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results"
@@ -159,7 +160,7 @@ def fmt(values: list[float], spec: str = "{:.2f}") -> str:
 
 def curves(variants: dict, baselines: dict, png: Path, lim) -> None:
     """Periodic evaluation (its fixed episodes) against wall-clock training time; the
-    baselines' values on the same first eval.episodes episodes of the envelope as lines."""
+    baselines' values on those same episodes as lines."""
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     for variant, seeds in variants.items():
         for seed, d in seeds.items():
@@ -231,12 +232,12 @@ def main():
             result["runs"][f"{variant}_s{s}"] = {
                 "command": train_command(d), "frames": summary["frames"],
                 "wall_time_min": round(summary["wall_time_s"] / 60, 1)}
-    # the baselines on the periodic evaluation's own episodes, for the curves
-    n = int(cfg.eval.episodes)
-    first = {b: evals[b]["random"]["episodes"][:n] for b in BASELINES}
-    curve_base = {b: {"success": float(np.mean([e["success"] for e in eps])),
-                      "mean_peak_lin": float(np.mean([e["peak_lin_acc"] for e in eps]))}
-                  for b, eps in first.items()}
+    # the baselines on the periodic evaluation's own episodes (validation ones), for the curves
+    first_run = next(d for seeds_dirs in runs.values() for d in seeds_dirs.values())
+    _, periodic = baseline_rows([{"dir": first_run}], BASELINES)
+    curve_base = {b: {"success": periodic[f"baseline: {b}"]["eval/success_rate"]["mean"],
+                      "mean_peak_lin": periodic[f"baseline: {b}"]["eval/peak_lin_acc"]["mean"]}
+                  for b in BASELINES}
     OUT.mkdir(parents=True, exist_ok=True)
     curves(runs, curve_base, OUT / f"{args.name}.png", lim)
 

@@ -27,6 +27,9 @@ eval:
                               # 8 s episode on 2 cores (conf/video)
   seed: 0                     # the evaluation episodes' stream: every run (any seed) of a
                               # sweep scores the same fixed episodes (lunar_exp/seeding.py)
+  stream: tune                # tune: the periodic evaluation (and best.pt, chosen by it) scores
+                              # validation episodes, the ones baselines are tuned on, never the
+                              # ones lunar_exp.evaluate scores | eval: those (runs before it)
 checkpoint:
   every: 25                   # iterations between periodic checkpoints
 wandb:

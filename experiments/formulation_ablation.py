@@ -34,24 +34,26 @@ from common import RESULTS, ROOT, sweep
 from lunar_exp.report import main as report
 
 AS_RAN = ("algo.lr=3e-4",)     # the learning rate of every study before the "lr" study
+SCORED_AS_RAN = "eval.stream=eval"  # every study below was reported on evaluation episodes,
+                                    # before the periodic evaluation moved to validation ones
 
 STUDIES = {   # name -> (axes, results dir, default frames)
     "termination": (("task.success.terminate=true,false",
                      "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}",
-                     "reward=paper", "task.action.base=nominal", *AS_RAN),   # before the base
-                    "formulation_ablation", 200_000),
+                     "reward=paper", "task.action.base=nominal", *AS_RAN, SCORED_AS_RAN),
+                    "formulation_ablation", 200_000),                    # before the base
     "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance",
                *(f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
-                 for p in ("cap=0.99", "beyond_cap=flat")), *AS_RAN),   # before "barrier"
-              "peak_ablation", 300_000),
-    "barrier": (("reward=peak_led", "task.action.base=impedance", *AS_RAN),  # peak_led's barrier
-                "peak_barrier", 300_000),                  # rising past its cap; paper: "peaks"
-    "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5"),
+                 for p in ("cap=0.99", "beyond_cap=flat")), *AS_RAN, SCORED_AS_RAN),
+              "peak_ablation", 300_000),                                 # before "barrier"
+    "barrier": (("reward=peak_led", "task.action.base=impedance", *AS_RAN, SCORED_AS_RAN),
+                "peak_barrier", 300_000),  # peak_led, barrier rising past its cap; paper: "peaks"
+    "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5", SCORED_AS_RAN),
            "peak_lr", 300_000),                                       # 3e-4: the "barrier" study
-    "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4"),
+    "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4", SCORED_AS_RAN),
                  "paper_lr", 300_000),                       # peak_led at 1e-4: the "lr" study
     "batch": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4",
-               "algo.frames_per_batch=8192"), "batch", 300_000),     # 2048: the "lr" study
+               "algo.frames_per_batch=8192", SCORED_AS_RAN), "batch", 300_000),  # 2048: "lr"
 }
 
 

@@ -122,12 +122,12 @@ def comparison(runs) -> tuple[str, dict]:
 
 def baseline_rows(runs, names) -> tuple[list[str], dict]:
     """Table rows of baseline policies on the periodic evaluation's episodes of the first run
-    (its scenario, eval.seed and eval.episodes, with its task and reward): the lines the
+    (its scenario, eval.seed, eval.episodes and eval.stream, with its task and reward): the lines the
     learned variants are read against."""
     from omegaconf import OmegaConf
 
     from lunar_exp.config import compose
-    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization
     from lunar_exp.evaluate import load_policy, policy_config
     from lunar_exp.rl.policies import evaluate_policy
     from lunar_exp.task.metrics import summarize
@@ -143,7 +143,7 @@ def baseline_rows(runs, names) -> tuple[list[str], dict]:
         cfg.policy = name
         on_base = policy_config(cfg)
         env = make_env(on_base, int(cfg.eval.episodes), seed=int(cfg.eval.seed),
-                       randomization=rand, purpose="eval")
+                       randomization=rand, purpose=periodic_stream(cfg))
         summary = summarize(evaluate_policy(env, load_policy(on_base)[0], int(cfg.eval.episodes),
                                             int(cfg.env.episode_steps)))
         env.close()

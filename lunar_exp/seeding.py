@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-# What a stream is for: training envs, and the fixed evaluation episodes.
-PURPOSES = {"train": 0, "eval": 1, "tune": 2}   # tune: a baseline's tuning episodes
+# What a stream is for: training envs; "eval", the fixed episodes a result is scored on;
+# "tune", the validation episodes a method may choose by (a baseline's gains, a run's periodic
+# evaluation and best checkpoint), so no choice is made on the episodes that score it.
+PURPOSES = {"train": 0, "eval": 1, "tune": 2}
 MAX_SEED = 2**32 - 1        # seeds in [0, 2^32), as numpy and torch take them everywhere
 
 

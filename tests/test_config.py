@@ -60,6 +60,7 @@ def test_default_config_is_valid():
 BAD = [
     ("task.impact_window=hourly", "task.impact_window='hourly'"),
     ("algo.lr_schedule=cosine", "algo.lr_schedule='cosine'"),
+    ("eval.stream=test", "eval.stream='test'"),
     ("env.slope=95", "env.slope=95"),
     ("env.slope=abc", "env.slope='abc'"),
     ("env.control_timestep=0.005", "whole multiple"),

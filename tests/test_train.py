@@ -83,6 +83,28 @@ def test_resume_continues_frame_count(trained, tmp_path):
     assert [r["frames"] for r in rows] == [1536, 2048]
 
 
+def test_periodic_evaluation_scores_the_validation_episodes(trained):
+    """best.pt is chosen on the tune stream's episodes, never on those evaluate scores."""
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.policies import evaluate_policy
+    from lunar_exp.task.metrics import summarize
+
+    cfg, d, _ = trained
+    assert cfg.eval.stream == "tune"
+    actor, _, _ = fresh_actor(cfg)
+    actor.load_state_dict(ckpt_io.load(d / "checkpoints" / "final.pt", cfg)["state"]["actor"])
+    n, steps = int(cfg.eval.episodes), int(cfg.env.episode_steps)
+    returns = {}
+    for purpose in ("tune", "eval"):
+        env = make_env(cfg, n, seed=cfg.eval.seed, randomization=scenario_randomization(cfg),
+                       purpose=purpose)
+        returns[purpose] = summarize(evaluate_policy(env, actor, n, steps))["return"]
+        env.close()
+    logged = [json.loads(l) for l in open(d / "metrics.jsonl")][-1]["eval/return"]
+    assert logged == pytest.approx(returns["tune"], rel=1e-5)
+    assert logged != pytest.approx(returns["eval"], rel=1e-3)
+
+
 def test_refuses_checkpoint_of_another_robot(trained):
     cfg, d, _ = trained
     with pytest.raises(ckpt_io.CheckpointError, match="another robot"):

@@ -21,6 +21,15 @@ def scenario_randomization(cfg):
     return OmegaConf.create(merged)
 
 
+PERIODIC_STREAMS = ("tune", "eval")
+
+
+def periodic_stream(cfg) -> str:
+    """The stream purpose of a run's periodic evaluation (eval.stream); a run's config from
+    before the key existed scored the "eval" stream."""
+    return cfg.eval.get("stream", "eval")
+
+
 def make_env(cfg, num_envs: int, seed: int | None, randomization=None, backend=None,
              purpose: str = "train", first_stream: int = 0, device="cpu"):
     """The configured stepper (env.backend, or `backend`) as a TorchRL env of batch size

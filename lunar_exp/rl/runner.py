@@ -13,7 +13,7 @@ import torch
 from torchrl.collectors import Collector
 from tqdm import tqdm
 
-from lunar_exp.envs.factory import make_env, scenario_randomization
+from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.algorithms import make_algorithm
 from lunar_exp.rl.collect import BatchedCollector
@@ -102,9 +102,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     eval_rand = scenario_randomization(cfg)
     env = make_env(cfg, algo_cfg.num_envs, seed=cfg.seed,
                    randomization=eval_rand if cfg.train_on_scenario else None)
-    # Every evaluation of every run with the same eval.seed scores the same episodes.
+    # Every evaluation of every run with the same eval.seed scores the same episodes, by
+    # default validation ones: best.pt is chosen on episodes lunar_exp.evaluate never scores.
     eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.eval.seed, randomization=eval_rand,
-                        purpose="eval")
+                        purpose=periodic_stream(cfg))
     videos = EvalVideos(cfg, run_dir, eval_rand)
     algorithm = make_algorithm(algo_cfg, obs_size(env.observation_spec), device)
     frames, iteration, best = 0, 0, -math.inf

@@ -7,6 +7,7 @@ import copy
 import sys
 from pathlib import Path
 
+from lunar_exp.envs.factory import periodic_stream
 from lunar_exp.video import gl
 
 
@@ -34,7 +35,7 @@ class EvalVideos:
         # The composer env steps on the CPU, whatever device trains.
         cpu_policy = copy.deepcopy(policy).to("cpu")
         rec = record_episode(self.cfg, cpu_policy, self.rand, seed=self.cfg.eval.seed,
-                             purpose="eval", stream=0)
+                             purpose=periodic_stream(self.cfg), stream=0)
         self.dir.mkdir(parents=True, exist_ok=True)
         path = self.dir / f"eval_iter_{iteration:06d}.mp4"
         write_clip([rec], [f"iteration {iteration}, {frames} frames: eval episode 0"], path,
