@@ -22,14 +22,16 @@ def policies(checkpoint: str | None) -> dict:
     return out
 
 
-def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None) -> list[dict]:
+def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None,
+                  purpose: str = "tune") -> list[dict]:
     """Deterministic episodes of `policy` on fresh envs of the "tune" seed stream (never an
-    evaluation episode): what the tuning and selection scripts score."""
+    evaluation episode): what the tuning and selection scripts score. purpose="eval": the
+    episodes lunar_exp.evaluate scores, for a script that reports what it chose."""
     from lunar_exp.envs.factory import make_env, scenario_randomization
     from lunar_exp.rl.policies import evaluate_policy
 
     rand = scenario_randomization(cfg) if randomization is None else randomization
-    env = make_env(cfg, episodes, seed=seed, randomization=rand, purpose="tune")
+    env = make_env(cfg, episodes, seed=seed, randomization=rand, purpose=purpose)
     try:
         return evaluate_policy(env, policy, episodes, int(cfg.env.episode_steps))
     finally:

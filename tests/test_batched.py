@@ -80,3 +80,17 @@ def test_auto_reset_keeps_the_terminal_observation(make_cfg):
     assert torch.equal(restart, torch.zeros(12))             # a new episode starts at nominal
     assert terminal.abs().max() > 1e-3                       # the legs had moved by step 5
     torch.testing.assert_close(terminal, batch["next", "joint_pos"][0, t - 1], atol=0.05, rtol=0)
+
+
+def test_a_shared_stream_gives_every_env_the_episode_of_its_index(cfg):
+    """share_stream(seed, k): each env starts the episode that env k of a plainly seeded batch
+    starts (a search scores its candidates on one episode)."""
+    plain = BatchedLandingEnv(cfg, 3, seed=5)
+    shared = BatchedLandingEnv(cfg, 4, seed=0)
+    shared.share_stream(5, 2)
+    tp, ts = plain.reset(), shared.reset()
+    for i in range(4):
+        torch.testing.assert_close(ts["observation"][i], tp["observation"][2], rtol=0, atol=0)
+    assert {e.total_mass for e in shared.episodes} == {plain.episodes[2].total_mass}
+    assert plain.episodes[0].total_mass != plain.episodes[2].total_mass
+    plain.close(), shared.close()

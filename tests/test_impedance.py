@@ -107,6 +107,18 @@ def test_retraction_starts_below_its_clearance(cfg):
         torch.zeros(1, O.SIZE)))
 
 
+def test_per_env_gains_act_as_each_env_s_own_controller(cfg):
+    """A batch of candidate gains (a search) gives env b exactly what gains b alone give."""
+    rng = np.random.default_rng(4)
+    rows = [{k: float(v) + 0.1 * i * (k != "retraction_start") for k, v in cfg.controller.items()
+             if k in GAINS} for i in range(3)]
+    obs = _obs(rng, n=3, contact=1.0, clearance=0.55)
+    batch = ImpedancePolicy(cfg, {k: [r[k] for r in rows] for k in GAINS}).act(obs)
+    for i, r in enumerate(rows):
+        torch.testing.assert_close(batch[i], ImpedancePolicy(cfg, r).act(obs[i:i + 1])[0])
+    assert not torch.allclose(batch[0], batch[2])
+
+
 def test_missing_gain_is_named(cfg):
     with pytest.raises(ValueError, match="retraction"):
         ImpedancePolicy(cfg, {k: v for k, v in IDENTITY.items() if k != "retraction"})

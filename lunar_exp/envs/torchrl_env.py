@@ -76,6 +76,12 @@ class LandingEnvBase(EnvBase):
         self.rngs = [np.random.RandomState() for _ in range(self.N)] if seed is None else \
             seeding.streams(seed, self.N, self.purpose, start=self.first_stream)
 
+    def share_stream(self, seed: int, index: int) -> None:
+        """Every env draws its episodes from the one stream (seed, purpose, index): a search
+        scores its candidates, one per env, on the same episode (reset() starts it)."""
+        self._seed = seed
+        self.rngs = [seeding.stream(seed, index, self.purpose) for _ in range(self.N)]
+
     def _pack(self, obs: np.ndarray, terms=None, info=None, reward=None, terminated=None,
               truncated=None) -> TensorDict:
         """numpy batch (N, ...) -> a TensorDict shaped like the specs."""

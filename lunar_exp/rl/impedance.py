@@ -105,11 +105,18 @@ class ImpedancePolicy(TensorDictModule):
         super().__init__(self.act, in_keys=[OBS_KEY], out_keys=["action"])
 
     def set_gains(self, gains) -> None:
-        """New gains for the same robot (a tuning search re-uses the kinematics)."""
+        """New gains for the same robot (a tuning search re-uses the kinematics). A gain is a
+        number, or a (B,) sequence that gives env b of a batch of B its own value (a search
+        scoring B candidates at once)."""
         missing = [g for g in GAINS if g not in gains]
         if missing:
             raise ValueError(f"controller: missing gains {missing}; expected {list(GAINS)}")
-        self.gains = {g: float(gains[g]) for g in GAINS}
+
+        def value(v):
+            if np.ndim(v) == 0:
+                return float(v)
+            return torch.as_tensor(np.asarray(v, dtype=np.float32)).reshape(-1, 1)
+        self.gains = {g: value(gains[g]) for g in GAINS}
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         g = self.gains

@@ -1,0 +1,185 @@
+"""How low the controller's peak goes when its gains are chosen for each episode alone.
+
+The tuned controller (conf/controller) has one set of gains for the whole envelope. Here, for
+each of the first --episodes episodes of the envelope (evaluation stream, seed 0: the
+headline's episodes), a cross-entropy search picks the seven gains for that episode only,
+scoring --population candidates at once on it (every env of a batch draws the same episode:
+BatchedLandingEnv.share_stream). The result is an oracle of the controller's family, which
+knows the episode (mass, touchdown velocity, slope, rocks) before it starts: not a bound on
+every policy, but the least peak this law reaches per episode, against which the single
+tuned law and the learned residual can be read.
+
+Objective per candidate (lower is better), with the task's limits:
+    peak_lin + 10 (1 - success) + max(0, peak_ang - ang_limit)
+(m/s^2; a failed landing worth 10, angular peaks above the limit counted 1:1). Search: unit
+cube over tune_impedance's BOUNDS with extension widened to [-0.10, 0.10] (the tuned value
+sits at the old bound -0.05); generation 0's first candidate is the tuned gains and every
+generation keeps the best so far, so the oracle is never worse than the tuned law.
+
+Usage: python experiments/oracle_gains.py [--episodes 32] [--population 32]
+       [--generations 6] [--workers 2] [--checkpoint policies/residual_impedance.pt]
+Writes experiments/results/oracle_gains.{json,md}; finished episodes are cached in
+runs/oracle_gains/episodes.json, so a stopped study resumes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+from common import RESULTS, ROOT, tune_episodes
+from tune_impedance import BOUNDS
+
+from lunar_exp import jsonio
+from lunar_exp.config import compose
+from lunar_exp.evaluate import load_policy, policy_config
+from lunar_exp.rl.impedance import GAINS
+
+SEARCH = {**BOUNDS, "extension": (-0.10, 0.10)}
+CACHE = ROOT / "runs" / "oracle_gains" / "episodes.json"
+
+
+def controller_cfg():
+    return policy_config(compose(["policy=impedance", "scenario=random", "threads=1"],
+                                 config_name="evaluate"))
+
+
+def to_gains(u: np.ndarray) -> dict:
+    """(P, 7) points of the unit cube -> gain name -> (P,) values."""
+    u = np.clip(u, 0.0, 1.0)
+    return {k: lo + u[:, i] * (hi - lo) for i, (k, (lo, hi)) in enumerate(SEARCH.items())}
+
+
+def objective(episodes: list[dict], ang_limit: float) -> np.ndarray:
+    lin = np.array([e["peak_lin_acc"] for e in episodes])
+    ang = np.array([e["peak_ang_acc"] for e in episodes])
+    ok = np.array([e["success"] for e in episodes], float)
+    return lin + 10.0 * (1.0 - ok) + np.clip(ang - ang_limit, 0.0, None)
+
+
+def search_episode(index: int, population: int, generations: int, seed: int) -> dict:
+    """The cross-entropy search on evaluation episode `index`."""
+    import torch
+
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.impedance import ImpedancePolicy
+    from lunar_exp.rl.policies import evaluate_policy
+
+    torch.set_num_threads(1)
+    cfg = controller_cfg()
+    ang_limit = float(cfg.task.limits.ang_acc.limit)
+    env = make_env(cfg, population, seed=0, randomization=scenario_randomization(cfg),
+                   purpose="eval")
+    policy = ImpedancePolicy(cfg, cfg.controller)
+    tuned = np.array([[(float(cfg.controller[k]) - lo) / (hi - lo) for k, (lo, hi) in SEARCH.items()]])
+    rng = np.random.default_rng([seed, index])
+    mean, sigma = tuned[0].copy(), np.full(len(SEARCH), 0.25)
+    best_u, best_f, best_ep, first_ep = tuned[0], np.inf, None, None
+    history = []
+    elite_n = max(2, population // 4)
+    try:
+        for g in range(generations):
+            u = np.clip(mean + sigma * rng.standard_normal((population, len(SEARCH))), 0.0, 1.0)
+            u[0] = best_u                        # generation 0: the tuned gains; then the best
+            policy.set_gains(to_gains(u))
+            env.share_stream(0, index)
+            eps = evaluate_policy(env, policy, population, int(cfg.env.episode_steps))
+            f = objective(eps, ang_limit)
+            if g == 0:
+                first_ep = eps[0]
+            i = int(np.argmin(f))
+            if f[i] < best_f:
+                best_u, best_f, best_ep = u[i].copy(), float(f[i]), eps[i]
+            elite = u[np.argsort(f)[:elite_n]]
+            mean = elite.mean(0)
+            sigma = np.maximum(0.7 * elite.std(0) + 0.3 * sigma, 0.02)
+            history.append(round(best_f, 4))
+    finally:
+        env.close()
+    pick = lambda e: {k: float(e[k]) for k in ("peak_lin_acc", "peak_ang_acc", "success")}  # noqa: E731
+    return {"index": index, "tuned": pick(first_ep), "oracle": pick(best_ep),
+            "objective_by_generation": history,
+            "gains": {k: round(float(v[0]), 4) for k, v in to_gains(best_u[None]).items()}}
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--episodes", type=int, default=32)
+    p.add_argument("--population", type=int, default=32)
+    p.add_argument("--generations", type=int, default=6)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0, help="the search's own random numbers")
+    p.add_argument("--checkpoint", default="policies/residual_impedance.pt",
+                   help="a learned policy scored on the same episodes")
+    args = p.parse_args()
+    assert tuple(SEARCH) == GAINS
+    CACHE.parent.mkdir(parents=True, exist_ok=True)
+    setup = {k: getattr(args, k) for k in ("population", "generations", "seed")}
+    cache = json.loads(CACHE.read_text()) if CACHE.is_file() else {"setup": setup, "episodes": {}}
+    if cache["setup"] != setup:
+        raise SystemExit(f"{CACHE}: made with {cache['setup']}, not {setup}; move it away")
+    todo = [k for k in range(args.episodes) if str(k) not in cache["episodes"]]
+    t0 = time.time()
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(search_episode, k, args.population, args.generations, args.seed)
+                   for k in todo]
+        for fut in futures:
+            r = fut.result()
+            cache["episodes"][str(r["index"])] = r
+            CACHE.write_text(jsonio.dumps(cache, indent=1))
+            print(f"episode {r['index']}: tuned {r['tuned']['peak_lin_acc']:.2f} -> oracle "
+                  f"{r['oracle']['peak_lin_acc']:.2f} ({time.time() - t0:.0f} s)", flush=True)
+    eps = [cache["episodes"][str(k)] for k in range(args.episodes)]
+
+    # The same episodes, plainly: the tuned law (a check of the shared-stream search), the
+    # nominal posture and the learned policy.
+    cfg = controller_cfg()
+    plain = {"impedance": tune_episodes(cfg, load_policy(cfg)[0], args.episodes, 0, purpose="eval")}
+    nom = policy_config(compose(["policy=nominal", "threads=1"], config_name="evaluate"))
+    plain["nominal"] = tune_episodes(nom, load_policy(nom)[0], args.episodes, 0, purpose="eval")
+    if args.checkpoint:
+        lc = compose(["policy=checkpoint", f"checkpoint={args.checkpoint}"], config_name="evaluate")
+        plain["learned"] = tune_episodes(lc, load_policy(lc)[0], args.episodes, 0, purpose="eval")
+    mismatch = [e["index"] for e, q in zip(eps, plain["impedance"])
+                if abs(e["tuned"]["peak_lin_acc"] - q["peak_lin_acc"]) > 1e-9]
+    if mismatch:
+        raise SystemExit(f"the search's tuned row differs from the plain evaluation on episodes {mismatch}")
+
+    lim = cfg.task.limits
+    lin = {"oracle": np.array([e["oracle"]["peak_lin_acc"] for e in eps]),
+           **{n: np.array([e["peak_lin_acc"] for e in v]) for n, v in plain.items()}}
+    ang = {"oracle": np.array([e["oracle"]["peak_ang_acc"] for e in eps]),
+           **{n: np.array([e["peak_ang_acc"] for e in v]) for n, v in plain.items()}}
+    succ = {"oracle": np.mean([e["oracle"]["success"] for e in eps]),
+            **{n: np.mean([e["success"] for e in v]) for n, v in plain.items()}}
+    summary = {n: {"success": float(succ[n]), "median_peak_lin": float(np.median(lin[n])),
+                   "lin_within": float(np.mean(lin[n] <= lim.lin_acc.limit)),
+                   "median_peak_ang": float(np.median(ang[n])),
+                   "ang_within": float(np.mean(ang[n] <= lim.ang_acc.limit))} for n in lin}
+    ratio = lin["oracle"] / lin["impedance"]
+    result = {"setup": {**setup, "episodes": args.episodes, "stream": "eval", "eval_seed": 0,
+                        "search_bounds": SEARCH, "checkpoint": args.checkpoint},
+              "summary": summary,
+              "oracle_over_tuned": {"median": float(np.median(ratio)),
+                                    "share_at_least_25pct_below": float(np.mean(ratio <= 0.75))},
+              "episodes": eps}
+    md = [f"# Per-episode gains: the controller's oracle ({args.episodes} envelope evaluation "
+          f"episodes; {args.population} x {args.generations} candidates each)\n",
+          "| policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | median peak ang | peak ang <= 12 |",
+          "|---|---|---|---|---|---|"]
+    for n, s in summary.items():
+        md.append(f"| {n} | {s['success']:.2f} | {s['median_peak_lin']:.2f} | {s['lin_within']:.2f} "
+                  f"| {s['median_peak_ang']:.2f} | {s['ang_within']:.2f} |")
+    md.append(f"\nOracle / tuned peak per episode: median {np.median(ratio):.2f}; "
+              f"{np.mean(ratio <= 0.75):.2f} of episodes at least 25 % below the tuned law.")
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "oracle_gains.json").write_text(jsonio.dumps(result, indent=1))
+    (RESULTS / "oracle_gains.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
