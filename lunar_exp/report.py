@@ -122,8 +122,8 @@ def comparison(runs) -> tuple[str, dict]:
 
 def baseline_rows(runs, names) -> tuple[list[str], dict]:
     """Table rows of baseline policies on the periodic evaluation's episodes of the first run
-    (its scenario, eval.seed, eval.episodes and eval.stream, with its task and reward): the lines the
-    learned variants are read against."""
+    (its scenario, eval.seed, eval.episodes and eval.stream, with its task and reward): the
+    lines the learned variants are read against."""
     from omegaconf import OmegaConf
 
     from lunar_exp.config import compose

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from lunar_exp.envs.factory import PERIODIC_STREAMS
+from lunar_exp.envs.factory import PERIODIC_STREAMS, periodic_stream
 from lunar_exp.seeding import MAX_SEED
 from lunar_exp.sim import episode as E
 from lunar_exp.task.rewards import RewardFunction
@@ -356,7 +356,7 @@ def validate(cfg, config_name: str | None = None) -> None:
         _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)
         if "video_every" in cfg.eval:
             _num(cfg, "eval.video_every", lo=0, integer=True)
-        if cfg.eval.get("stream", "eval") not in PERIODIC_STREAMS:
+        if periodic_stream(cfg) not in PERIODIC_STREAMS:
             raise ConfigError(f"eval.stream={cfg.eval.stream!r}: allowed {list(PERIODIC_STREAMS)}")
     if "video" in cfg:
         validate_video(cfg)
