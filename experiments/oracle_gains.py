@@ -13,8 +13,9 @@ Objective per candidate (lower is better), with the task's limits:
     peak_lin + 10 (1 - success) + max(0, peak_ang - ang_limit)
 (m/s^2; a failed landing worth 10, angular peaks above the limit counted 1:1). Search: unit
 cube over tune_impedance's BOUNDS with stiffness widened to [0.5, 4] and extension to
-[-0.10, 0.10] (the tuned values sit at or near those bounds); generation 0's first candidate is the tuned gains and every
-generation keeps the best so far, so the oracle is never worse than the tuned law.
+[-0.10, 0.10] (the tuned values sit at or near those bounds); generation 0's first candidate
+is the tuned gains and every generation keeps the best so far, so the oracle is never worse
+than the tuned law.
 
 Usage: python experiments/oracle_gains.py [--episodes 32] [--population 32]
        [--generations 6] [--workers 2] [--checkpoint policies/residual_impedance.pt]
