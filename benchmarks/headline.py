@@ -3,9 +3,10 @@ over independent seeds, against the nominal posture, the classical impedance con
 the end-to-end variant, on the same fixed episodes.
 
 Trains `python -m lunar_exp.train seed=S [reward=end_to_end]` into runs/headline/<variant>_s<S>
-(skipped where checkpoints/final.pt exists: the study resumes), scores every final checkpoint
-and both baselines on 256 episodes of the randomized envelope and 64 of each of tc1-tc3
-(evaluation stream seed 0: the same episodes for every policy), and writes
+(skipped where checkpoints/final.pt exists: the study resumes), scores every run's best.pt
+(chosen by the run on validation episodes; --checkpoint final: final.pt) and both baselines
+on 256 episodes of the randomized envelope and 64 of each of tc1-tc3 (evaluation stream
+seed 0: the same episodes for every policy), and writes
 benchmarks/results/headline.{json,md,png}: per scenario the success rate, the median and the
 share within the limits of the episode peaks, mean +- std over seeds, and the issue's checks.
 
@@ -14,7 +15,7 @@ the highest success) goes to policies/NAME.pt as a policy checkpoint (no optimiz
 
 Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
        [--parallel 2] [--train-only | --no-train] [--ship NAME] [--name headline]
-       [extra train overrides ...]
+       [--checkpoint best|final] [extra train overrides ...]
 --name keeps a variation of the study apart (e.g. `--name frames_1200k algo.total_frames=1200000`):
 its runs go to runs/<name>, its results to benchmarks/results/<name>.{json,md,png}.
 """
@@ -93,6 +94,23 @@ def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> N
                 other_log.close()
             raise SystemExit(f"{d}: training exited with {proc.returncode} (log: {log.name}); "
                              "runs stopped with it are unfinished: move them away to rerun")
+
+
+CHOSEN = (": each run's best.pt, by its periodic evaluation's return on validation episodes, "
+          "never these")
+
+
+def scored_checkpoint(run: Path, which: str) -> Path:
+    """The run's checkpoint the study scores: final.pt, or best.pt where the run chose it on
+    validation episodes (a run from before eval.stream chose it on evaluation episodes)."""
+    from omegaconf import OmegaConf
+
+    from lunar_exp.envs.factory import periodic_stream
+
+    if which == "best" and periodic_stream(OmegaConf.load(run / "config.yaml")) != "tune":
+        raise SystemExit(f"{run}: its best.pt was chosen on evaluation episodes "
+                         "(eval.stream=eval); score it with --checkpoint final")
+    return run / "checkpoints" / f"{which}.pt"
 
 
 def eval_dir(name: str, scenario: str, over: list[str]) -> Path:
@@ -193,6 +211,9 @@ def main():
     p.add_argument("--parallel", type=int, default=2, help="training runs (and evaluations) at a time")
     p.add_argument("--ship", metavar="NAME", help="copy the best paper seed to policies/NAME.pt")
     p.add_argument("--name", default="headline", help="runs/<name>, benchmarks/results/<name>.*")
+    p.add_argument("--checkpoint", choices=("best", "final"), default="best",
+                   help="which checkpoint of each run is scored and shipped: best.pt (chosen by "
+                        "the run on validation episodes) or final.pt")
     p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
     args = p.parse_args()
     global RUNS     # run_dir and eval_dir read it: one study per process
@@ -216,7 +237,7 @@ def main():
     for variant, seeds_dirs in runs.items():
         for s, d in seeds_dirs.items():
             overrides[f"{variant}_s{s}"] = ["policy=checkpoint", *variant_overrides(variant),
-                                            *meaning, f"checkpoint={d / 'checkpoints' / 'final.pt'}"]
+                                            *meaning, f"checkpoint={scored_checkpoint(d, args.checkpoint)}"]
     evals = score_all(overrides, args.parallel)
     result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:
@@ -276,7 +297,8 @@ def main():
           "below come from it). "
           "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
-          "seeds (final checkpoints); shares are of episodes. `paper`: the default command, "
+          f"seeds ({args.checkpoint} checkpoints{CHOSEN if args.checkpoint == 'best' else ''}); "
+          "shares are of episodes. `paper`: the default command, "
           "the paper's residual policy on today's default base (`task.action.base`, "
           f"{cfg.task.action.base}); `end_to_end`: `reward=end_to_end` (joint targets over the "
           "whole range, no base).\n\n" + "\n".join(table)
@@ -290,7 +312,7 @@ def main():
 
         env = result["learned"]["paper"]["random"]
         best = min(env, key=lambda s: (-env[s]["success"], env[s]["median_peak_lin"]))
-        shipped = policy_only(runs["paper"][best] / "checkpoints" / "final.pt",
+        shipped = policy_only(scored_checkpoint(runs["paper"][best], args.checkpoint),
                               ROOT / "policies" / f"{args.ship}.pt")
         result["shipped"] = {"path": str(shipped.relative_to(ROOT)), "seed": best}
         md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "

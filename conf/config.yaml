@@ -19,9 +19,9 @@ threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
 train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
 eval:
-  every: 50                   # iterations between evaluations (0: only at the end); one costs
-                              # about as much as 3 iterations (16 episodes of up to 400 steps)
-  episodes: 16
+  every: 25                   # iterations between evaluations (0: only at the end); 64
+  episodes: 64                # episodes, every 25 iterations: what experiments/checkpoint_selection.py
+                              # measured best.pt by (docs/formulation.md "Checkpoint selection")
   video_every: 10             # evaluations between videos of its episode 0 (0: none), into the
                               # run dir's videos/ and wandb; one costs about 30 s for a whole
                               # 8 s episode on 2 cores (conf/video)
