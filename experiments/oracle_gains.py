@@ -17,8 +17,13 @@ cube over tune_impedance's BOUNDS with stiffness widened to [0.5, 4] and extensi
 is the tuned gains and every generation keeps the best so far, so the oracle is never worse
 than the tuned law.
 
+The control: as many candidates within 0.01 (unit cube) of the tuned gains, on the first
+--control-episodes episodes: the part of the oracle's gain that tiny changes buy (the peak's
+sensitivity to contact switching), not better gains.
+
 Usage: python experiments/oracle_gains.py [--episodes 32] [--population 32]
-       [--generations 6] [--workers 2] [--checkpoint policies/residual_impedance.pt]
+       [--generations 8] [--workers 2] [--control-episodes 16] [--control-sigma 0.01]
+       [--checkpoint policies/residual_impedance.pt]
 Writes experiments/results/oracle_gains.{json,md}; finished episodes are cached in
 runs/oracle_gains/episodes.json, so a stopped study resumes.
 """
@@ -61,21 +66,60 @@ def objective(episodes: list[dict], ang_limit: float) -> np.ndarray:
     return lin + 10.0 * (1.0 - ok) + np.clip(ang - ang_limit, 0.0, None)
 
 
+class EpisodeScorer:
+    """Candidate gains (P, 7 in the unit cube) -> their episodes on one evaluation episode."""
+
+    def __init__(self, population: int):
+        import torch
+
+        from lunar_exp.envs.factory import make_env, scenario_randomization
+        from lunar_exp.rl.impedance import ImpedancePolicy
+
+        torch.set_num_threads(1)
+        self.cfg = cfg = controller_cfg()
+        self.ang_limit = float(cfg.task.limits.ang_acc.limit)
+        self.population = population
+        self.env = make_env(cfg, population, seed=0, randomization=scenario_randomization(cfg),
+                            purpose="eval")
+        self.policy = ImpedancePolicy(cfg, cfg.controller)
+        self.tuned = np.array([(float(cfg.controller[k]) - lo) / (hi - lo)
+                               for k, (lo, hi) in SEARCH.items()])
+
+    def __call__(self, index: int, u: np.ndarray) -> list[dict]:
+        from lunar_exp.rl.policies import evaluate_policy
+
+        self.policy.set_gains(to_gains(u))
+        self.env.share_stream(0, index)
+        return evaluate_policy(self.env, self.policy, self.population,
+                               int(self.cfg.env.episode_steps))
+
+
+def _peaks(e: dict) -> dict:
+    return {k: float(e[k]) for k in ("peak_lin_acc", "peak_ang_acc", "success")}
+
+
+def jitter_episode(index: int, population: int, batches: int, sigma: float, seed: int) -> dict:
+    """The control: the best of population x batches gains (the search's budget) within
+    `sigma` (unit-cube std) of the tuned ones on episode `index`: what a search gains from the
+    peak's sensitivity to tiny changes (contact switching) rather than from better gains."""
+    score = EpisodeScorer(population)
+    rng = np.random.default_rng([seed, index, 1])
+    eps = []
+    try:
+        for _ in range(batches):
+            u = np.clip(score.tuned + sigma * rng.standard_normal((population, len(SEARCH))), 0, 1)
+            eps += score(index, u)
+    finally:
+        score.env.close()
+    f = objective(eps, score.ang_limit)
+    return {"index": index, "best": _peaks(eps[int(np.argmin(f))]),
+            "spread_peak_lin": float(np.std([e["peak_lin_acc"] for e in eps]))}
+
+
 def search_episode(index: int, population: int, generations: int, seed: int) -> dict:
     """The cross-entropy search on evaluation episode `index`."""
-    import torch
-
-    from lunar_exp.envs.factory import make_env, scenario_randomization
-    from lunar_exp.rl.impedance import ImpedancePolicy
-    from lunar_exp.rl.policies import evaluate_policy
-
-    torch.set_num_threads(1)
-    cfg = controller_cfg()
-    ang_limit = float(cfg.task.limits.ang_acc.limit)
-    env = make_env(cfg, population, seed=0, randomization=scenario_randomization(cfg),
-                   purpose="eval")
-    policy = ImpedancePolicy(cfg, cfg.controller)
-    tuned = np.array([[(float(cfg.controller[k]) - lo) / (hi - lo) for k, (lo, hi) in SEARCH.items()]])
+    score = EpisodeScorer(population)
+    ang_limit, env, tuned = score.ang_limit, score.env, score.tuned[None]
     rng = np.random.default_rng([seed, index])
     mean, sigma = tuned[0].copy(), np.full(len(SEARCH), 0.25)
     best_u, best_f, best_ep, first_ep = tuned[0], np.inf, None, None
@@ -85,9 +129,7 @@ def search_episode(index: int, population: int, generations: int, seed: int) -> 
         for g in range(generations):
             u = np.clip(mean + sigma * rng.standard_normal((population, len(SEARCH))), 0.0, 1.0)
             u[0] = best_u                        # generation 0: the tuned gains; then the best
-            policy.set_gains(to_gains(u))
-            env.share_stream(0, index)
-            eps = evaluate_policy(env, policy, population, int(cfg.env.episode_steps))
+            eps = score(index, u)
             f = objective(eps, ang_limit)
             if g == 0:
                 first_ep = eps[0]
@@ -100,8 +142,7 @@ def search_episode(index: int, population: int, generations: int, seed: int) -> 
             history.append(round(best_f, 4))
     finally:
         env.close()
-    pick = lambda e: {k: float(e[k]) for k in ("peak_lin_acc", "peak_ang_acc", "success")}  # noqa: E731
-    return {"index": index, "tuned": pick(first_ep), "oracle": pick(best_ep),
+    return {"index": index, "tuned": _peaks(first_ep), "oracle": _peaks(best_ep),
             "objective_by_generation": history,
             "gains": {k: round(float(v[0]), 4) for k, v in to_gains(best_u[None]).items()}}
 
@@ -110,9 +151,12 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--episodes", type=int, default=32)
     p.add_argument("--population", type=int, default=32)
-    p.add_argument("--generations", type=int, default=6)
+    p.add_argument("--generations", type=int, default=8)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0, help="the search's own random numbers")
+    p.add_argument("--control-sigma", type=float, default=0.01,
+                   help="the control's candidates: tuned gains + this std (unit cube)")
+    p.add_argument("--control-episodes", type=int, default=16, help="0: no control")
     p.add_argument("--checkpoint", default="policies/residual_impedance.pt",
                    help="a learned policy scored on the same episodes")
     args = p.parse_args()
@@ -134,6 +178,19 @@ def main():
             print(f"episode {r['index']}: tuned {r['tuned']['peak_lin_acc']:.2f} -> oracle "
                   f"{r['oracle']['peak_lin_acc']:.2f} ({time.time() - t0:.0f} s)", flush=True)
     eps = [cache["episodes"][str(k)] for k in range(args.episodes)]
+    control = cache.setdefault("control", {"sigma": args.control_sigma, "episodes": {}})
+    if control["sigma"] != args.control_sigma:
+        raise SystemExit(f"{CACHE}: its control ran at sigma {control['sigma']}; move it away")
+    todo = [k for k in range(args.control_episodes) if str(k) not in control["episodes"]]
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(jitter_episode, k, args.population, args.generations,
+                               args.control_sigma, args.seed) for k in todo]
+        for fut in futures:
+            r = fut.result()
+            control["episodes"][str(r["index"])] = r
+            CACHE.write_text(jsonio.dumps(cache, indent=1))
+            print(f"control episode {r['index']}: best {r['best']['peak_lin_acc']:.2f} "
+                  f"({time.time() - t0:.0f} s)", flush=True)
 
     # The same episodes, plainly: the tuned law (a check of the shared-stream search), the
     # nominal posture and the learned policy.
@@ -161,12 +218,21 @@ def main():
                    "median_peak_ang": float(np.median(ang[n])),
                    "ang_within": float(np.mean(ang[n] <= lim.ang_acc.limit))} for n in lin}
     ratio = lin["oracle"] / lin["impedance"]
+    n_c = args.control_episodes
+    ctrl = np.array([control["episodes"][str(k)]["best"]["peak_lin_acc"] for k in range(n_c)])
+    control_summary = {
+        "episodes": n_c, "sigma": args.control_sigma,
+        "median_over_tuned": float(np.median(ctrl / lin["impedance"][:n_c])) if n_c else None,
+        "oracle_median_over_tuned": float(np.median(ratio[:n_c])) if n_c else None,
+        "median_spread_peak_lin": float(np.median([control["episodes"][str(k)]["spread_peak_lin"]
+                                                   for k in range(n_c)])) if n_c else None}
     result = {"setup": {**setup, "episodes": args.episodes, "stream": "eval", "eval_seed": 0,
                         "search_bounds": SEARCH, "checkpoint": args.checkpoint},
               "summary": summary,
               "oracle_over_tuned": {"median": float(np.median(ratio)),
                                     "share_at_least_25pct_below": float(np.mean(ratio <= 0.75))},
-              "episodes": eps}
+              "control": control_summary, "episodes": eps,
+              "control_episodes": [control["episodes"][str(k)] for k in range(n_c)]}
     md = [f"# Per-episode gains: the controller's oracle ({args.episodes} envelope evaluation "
           f"episodes; {args.population} x {args.generations} candidates each)\n",
           "| policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | median peak ang | peak ang <= 12 |",
@@ -176,6 +242,13 @@ def main():
                   f"| {s['median_peak_ang']:.2f} | {s['ang_within']:.2f} |")
     md.append(f"\nOracle / tuned peak per episode: median {np.median(ratio):.2f}; "
               f"{np.mean(ratio <= 0.75):.2f} of episodes at least 25 % below the tuned law.")
+    if n_c:
+        md.append(f"\nControl (first {n_c} episodes, the same budget of candidates within "
+                  f"{args.control_sigma} of the tuned gains in the unit cube): best / tuned median "
+                  f"{control_summary['median_over_tuned']:.2f}, against the oracle's "
+                  f"{control_summary['oracle_median_over_tuned']:.2f} on those episodes; the "
+                  f"peak's spread among the near-identical candidates: median "
+                  f"{control_summary['median_spread_peak_lin']:.2f} m/s^2.")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "oracle_gains.json").write_text(jsonio.dumps(result, indent=1))
     (RESULTS / "oracle_gains.md").write_text("\n".join(md) + "\n")
