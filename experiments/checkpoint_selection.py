@@ -104,7 +104,7 @@ def main():
         for name in dict.fromkeys(picks.values()):
             test[name] = scored(cache, name, str(run / "checkpoints" / f"{name}.pt"), args.test, "eval")
             cache_file.write_text(jsonio.dumps(cache, indent=1))
-        rel = run.resolve().relative_to(ROOT) if run.resolve().is_relative_to(ROOT) else run
+        rel = run.absolute().relative_to(ROOT) if run.absolute().is_relative_to(ROOT) else run
         result["runs"][str(rel)] = {"validation": val, "picks": picks, "test": test}
 
     md = [f"# Checkpoint selection ({len(args.runs)} runs; validation: {args.val} tune-stream "
