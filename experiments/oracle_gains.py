@@ -166,31 +166,30 @@ def main():
     cache = json.loads(CACHE.read_text()) if CACHE.is_file() else {"setup": setup, "episodes": {}}
     if cache["setup"] != setup:
         raise SystemExit(f"{CACHE}: made with {cache['setup']}, not {setup}; move it away")
-    todo = [k for k in range(args.episodes) if str(k) not in cache["episodes"]]
     t0 = time.time()
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(search_episode, k, args.population, args.generations, args.seed)
-                   for k in todo]
-        for fut in futures:
-            r = fut.result()
-            cache["episodes"][str(r["index"])] = r
-            CACHE.write_text(jsonio.dumps(cache, indent=1))
-            print(f"episode {r['index']}: tuned {r['tuned']['peak_lin_acc']:.2f} -> oracle "
-                  f"{r['oracle']['peak_lin_acc']:.2f} ({time.time() - t0:.0f} s)", flush=True)
+
+    def run(fn, n: int, store: dict, extra: tuple, describe) -> None:
+        """fn(k, *extra) for the episodes k < n not in `store`, `workers` at a time, each
+        result cached as it comes."""
+        todo = [k for k in range(n) if str(k) not in store]
+        with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+            for fut in [pool.submit(fn, k, *extra) for k in todo]:
+                r = fut.result()
+                store[str(r["index"])] = r
+                CACHE.write_text(jsonio.dumps(cache, indent=1))
+                print(f"{describe(r)} ({time.time() - t0:.0f} s)", flush=True)
+
+    run(search_episode, args.episodes, cache["episodes"],
+        (args.population, args.generations, args.seed),
+        lambda r: f"episode {r['index']}: tuned {r['tuned']['peak_lin_acc']:.2f} -> oracle "
+                  f"{r['oracle']['peak_lin_acc']:.2f}")
     eps = [cache["episodes"][str(k)] for k in range(args.episodes)]
     control = cache.setdefault("control", {"sigma": args.control_sigma, "episodes": {}})
     if control["sigma"] != args.control_sigma:
         raise SystemExit(f"{CACHE}: its control ran at sigma {control['sigma']}; move it away")
-    todo = [k for k in range(args.control_episodes) if str(k) not in control["episodes"]]
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(jitter_episode, k, args.population, args.generations,
-                               args.control_sigma, args.seed) for k in todo]
-        for fut in futures:
-            r = fut.result()
-            control["episodes"][str(r["index"])] = r
-            CACHE.write_text(jsonio.dumps(cache, indent=1))
-            print(f"control episode {r['index']}: best {r['best']['peak_lin_acc']:.2f} "
-                  f"({time.time() - t0:.0f} s)", flush=True)
+    run(jitter_episode, args.control_episodes, control["episodes"],
+        (args.population, args.generations, args.control_sigma, args.seed),
+        lambda r: f"control episode {r['index']}: best {r['best']['peak_lin_acc']:.2f}")
 
     # The same episodes, plainly: the tuned law (a check of the shared-stream search), the
     # nominal posture and the learned policy.
