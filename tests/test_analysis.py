@@ -136,7 +136,7 @@ def test_submitit_local_sweep_runs_jobs_as_subprocesses(tmp_path):
 
 def test_report_scores_the_baselines_on_the_runs_episodes(tmp_path):
     from lunar_exp.evaluate import load_policy, policy_config
-    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization
     from lunar_exp.report import main as report
     from lunar_exp.rl.policies import evaluate_policy
     from lunar_exp.task.metrics import summarize
@@ -148,11 +148,12 @@ def test_report_scores_the_baselines_on_the_runs_episodes(tmp_path):
                   "--baselines", "nominal,impedance"])
     data = json.loads((out / "report.json").read_text())
     assert {"baseline: nominal", "baseline: impedance"} <= set(data)
-    # the nominal row is the nominal posture on the run's own evaluation episodes
-    # (about the nominal posture, whatever the run's base)
+    # the nominal row is the nominal posture on the run's own periodic evaluation episodes
+    # (validation ones; about the nominal posture, whatever the run's base)
     ev = policy_config(compose(["policy=nominal", "+experiment=smoke"], config_name="evaluate"))
+    assert periodic_stream(ev) == "tune"
     env = make_env(ev, ev.eval.episodes, seed=ev.eval.seed, randomization=scenario_randomization(ev),
-                   purpose="eval")
+                   purpose=periodic_stream(ev))
     direct = summarize(evaluate_policy(env, load_policy(ev)[0], ev.eval.episodes, ev.env.episode_steps))
     assert data["baseline: nominal"]["eval/return"]["mean"] == pytest.approx(direct["return"])
     assert "| baseline: impedance | - | - |" in (out / "report.md").read_text()
