@@ -220,6 +220,9 @@ def main():
     RUNS = ROOT / "runs" / args.name
     seeds = [int(s) for s in args.seeds.split(",")]
     variants = args.variants.split(",")
+    if args.ship and (ROOT / "policies" / f"{args.ship}.pt").exists():    # before any work
+        raise SystemExit(f"--ship {args.ship}: policies/{args.ship}.pt exists; move it away "
+                         "(it is in git) or ship under another name")
     if not args.no_train:
         train_all([(v, s) for v in variants for s in seeds], args.extra, args.parallel)
     if args.train_only:
