@@ -10,8 +10,9 @@ seed 0: the same episodes for every policy), and writes
 benchmarks/results/headline.{json,md,png}: per scenario the success rate, the median and the
 share within the limits of the episode peaks, mean +- std over seeds, and the issue's checks.
 
-With --ship NAME, the paper variant's best seed (lowest median envelope peak among those with
-the highest success) goes to policies/NAME.pt as a policy checkpoint (no optimizer state).
+With --ship NAME, the paper variant's best seed (lowest median envelope peak among those that
+land at least MIN_SUCCESS of the episodes) goes to policies/NAME.pt as a policy checkpoint
+(no optimizer state).
 
 Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
        [--parallel 2] [--train-only | --no-train] [--ship NAME] [--name headline]
@@ -45,6 +46,7 @@ OUT = ROOT / "benchmarks" / "results"
 RUNS = ROOT / "runs" / "headline"
 SCENARIOS = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}
 BASELINES = ("nominal", "impedance")
+MIN_SUCCESS = 0.95       # the issue's success target
 MARGIN = 0.25            # the learned median peak must be this far below both baselines'
 
 
@@ -163,7 +165,7 @@ def stats(result: dict, lim) -> dict:
 def checks(s: dict, baselines: dict) -> dict:
     """The issue's must-shows for one seed on one scenario."""
     ref = min(b["median_peak_lin"] for b in baselines.values())
-    return {"success >= 0.95": s["success"] >= 0.95,
+    return {f"success >= {MIN_SUCCESS}": s["success"] >= MIN_SUCCESS,
             "peak lin <= limit in >= 95 %": s["lin_within"] >= 0.95,
             "peak ang <= limit in >= 99 %": s["ang_within"] >= 0.99,
             f"median peak lin >= {MARGIN:.0%} below both baselines":
@@ -314,7 +316,8 @@ def main():
         from lunar_exp.rl.checkpoint import policy_only
 
         env = result["learned"]["paper"]["random"]
-        best = min(env, key=lambda s: (-env[s]["success"], env[s]["median_peak_lin"]))
+        landing = [s for s in env if env[s]["success"] >= MIN_SUCCESS] or list(env)
+        best = min(landing, key=lambda s: env[s]["median_peak_lin"])
         shipped = policy_only(scored_checkpoint(runs["paper"][best], args.checkpoint),
                               ROOT / "policies" / f"{args.ship}.pt")
         result["shipped"] = {"path": str(shipped.relative_to(ROOT)), "seed": best}
