@@ -22,11 +22,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import RESULTS, ROOT, tune_episodes
+from common import RESULTS, ROOT, policy_episodes
 
 from lunar_exp import jsonio
-from lunar_exp.config import compose
-from lunar_exp.evaluate import load_policy, policy_config
 
 RULES = ("final", "best_return", "least_peak")
 
@@ -44,8 +42,7 @@ def scored(cache: dict, key: str, which: str, n: int, purpose: str) -> dict:
     tag = f"{key}|{purpose}|{n}"
     if tag not in cache:
         over = ["policy=checkpoint", f"checkpoint={which}"] if which.endswith(".pt") else [f"policy={which}"]
-        cfg = policy_config(compose(over, config_name="evaluate"))
-        cache[tag] = score(tune_episodes(cfg, load_policy(cfg)[0], n, seed=0, purpose=purpose))
+        cache[tag] = score(policy_episodes(over, n, seed=0, purpose=purpose))
     return cache[tag]
 
 

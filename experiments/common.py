@@ -38,6 +38,17 @@ def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None,
         env.close()
 
 
+def policy_episodes(overrides: list[str], episodes: int, seed: int,
+                    purpose: str = "tune") -> list[dict]:
+    """tune_episodes of the policy that evaluate-config `overrides` select (policy=...,
+    checkpoint=..., controller gains), under the config it runs with (evaluate.policy_config:
+    the baselines about the nominal posture)."""
+    from lunar_exp.evaluate import load_policy, policy_config
+
+    cfg = policy_config(compose(overrides, config_name="evaluate"))
+    return tune_episodes(cfg, load_policy(cfg)[0], episodes, seed, purpose=purpose)
+
+
 def latin_hypercube(n: int, dim: int, rng) -> np.ndarray:
     """(n, dim) points in the unit cube, one per row and column stratum."""
     return (rng.permuted(np.tile(np.arange(n), (dim, 1)), axis=1).T + rng.random((n, dim))) / n

@@ -36,21 +36,21 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
 import numpy as np
-from common import RESULTS, ROOT, tune_episodes
+from common import RESULTS, ROOT, policy_episodes
 from tune_impedance import BOUNDS
 
 from lunar_exp import jsonio
 from lunar_exp.config import compose
-from lunar_exp.evaluate import load_policy, policy_config
+from lunar_exp.evaluate import policy_config
 from lunar_exp.rl.impedance import GAINS
 
+CONTROLLER = ["policy=impedance", "scenario=random", "threads=1"]   # the tuned law's config
 SEARCH = {**BOUNDS, "stiffness_scale": (0.5, 4.0), "extension": (-0.10, 0.10)}
 CACHE = ROOT / "runs" / "oracle_gains" / "episodes.json"
 
 
 def controller_cfg():
-    return policy_config(compose(["policy=impedance", "scenario=random", "threads=1"],
-                                 config_name="evaluate"))
+    return policy_config(compose(CONTROLLER, config_name="evaluate"))
 
 
 def to_gains(u: np.ndarray) -> dict:
@@ -194,12 +194,11 @@ def main():
     # The same episodes, plainly: the tuned law (a check of the shared-stream search), the
     # nominal posture and the learned policy.
     cfg = controller_cfg()
-    plain = {"impedance": tune_episodes(cfg, load_policy(cfg)[0], args.episodes, 0, purpose="eval")}
-    nom = policy_config(compose(["policy=nominal", "threads=1"], config_name="evaluate"))
-    plain["nominal"] = tune_episodes(nom, load_policy(nom)[0], args.episodes, 0, purpose="eval")
+    plain = {"impedance": policy_episodes(CONTROLLER, args.episodes, 0, "eval")}
+    plain["nominal"] = policy_episodes(["policy=nominal", "threads=1"], args.episodes, 0, "eval")
     if args.checkpoint:
-        lc = compose(["policy=checkpoint", f"checkpoint={args.checkpoint}"], config_name="evaluate")
-        plain["learned"] = tune_episodes(lc, load_policy(lc)[0], args.episodes, 0, purpose="eval")
+        plain["learned"] = policy_episodes(["policy=checkpoint", f"checkpoint={args.checkpoint}"],
+                                           args.episodes, 0, "eval")
     # the search holds its gains in float32, the plain law in float64: peaks agree to ~1e-4
     mismatch = [e["index"] for e, q in zip(eps, plain["impedance"])
                 if abs(e["tuned"]["peak_lin_acc"] - q["peak_lin_acc"]) > 1e-3]
@@ -207,16 +206,16 @@ def main():
         raise SystemExit(f"the search's tuned row differs from the plain evaluation on episodes {mismatch}")
 
     lim = cfg.task.limits
-    lin = {"oracle": np.array([e["oracle"]["peak_lin_acc"] for e in eps]),
-           **{n: np.array([e["peak_lin_acc"] for e in v]) for n, v in plain.items()}}
-    ang = {"oracle": np.array([e["oracle"]["peak_ang_acc"] for e in eps]),
-           **{n: np.array([e["peak_ang_acc"] for e in v]) for n, v in plain.items()}}
-    succ = {"oracle": np.mean([e["oracle"]["success"] for e in eps]),
-            **{n: np.mean([e["success"] for e in v]) for n, v in plain.items()}}
-    summary = {n: {"success": float(succ[n]), "median_peak_lin": float(np.median(lin[n])),
-                   "lin_within": float(np.mean(lin[n] <= lim.lin_acc.limit)),
-                   "median_peak_ang": float(np.median(ang[n])),
-                   "ang_within": float(np.mean(ang[n] <= lim.ang_acc.limit))} for n in lin}
+    sets = {"oracle": [e["oracle"] for e in eps], **plain}      # name -> its 32 episodes
+    lin = {n: np.array([e["peak_lin_acc"] for e in v]) for n, v in sets.items()}
+    summary = {}
+    for n, v in sets.items():
+        ang = np.array([e["peak_ang_acc"] for e in v])
+        summary[n] = {"success": float(np.mean([e["success"] for e in v])),
+                      "median_peak_lin": float(np.median(lin[n])),
+                      "lin_within": float(np.mean(lin[n] <= lim.lin_acc.limit)),
+                      "median_peak_ang": float(np.median(ang)),
+                      "ang_within": float(np.mean(ang <= lim.ang_acc.limit))}
     ratio = lin["oracle"] / lin["impedance"]
     n_c = args.control_episodes
     ctrl = np.array([control["episodes"][str(k)]["best"]["peak_lin_acc"] for k in range(n_c)])

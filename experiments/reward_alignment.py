@@ -21,11 +21,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import RESULTS, ROOT, tune_episodes
+from common import RESULTS, ROOT, policy_episodes
 
 from lunar_exp import jsonio
 from lunar_exp.config import compose
-from lunar_exp.evaluate import load_policy, policy_config
 from lunar_exp.rl import checkpoint as ckpt_io
 
 FLAT_CAP = [f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
@@ -48,8 +47,7 @@ POLICIES = {   # name -> overrides selecting it
 
 
 def score(overrides: list[str], episodes: int, seed: int) -> dict:
-    cfg = policy_config(compose(["scenario=random", *overrides], config_name="evaluate"))
-    eps = tune_episodes(cfg, load_policy(cfg)[0], episodes, seed)
+    eps = policy_episodes(["scenario=random", *overrides], episodes, seed)
     return {"return": float(np.mean([e["return"] for e in eps])),
             "median_peak_lin": float(np.median([e["peak_lin_acc"] for e in eps])),
             "success": float(np.mean([e["success"] for e in eps]))}
