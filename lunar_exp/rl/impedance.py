@@ -135,3 +135,60 @@ class ImpedancePolicy(TensorDictModule):
         action = torch.zeros(*obs.shape[:-1], N.N_JOINTS, dtype=obs.dtype)
         action[..., self.pitch] = delta / self.authority
         return action.clamp(-1.0, 1.0)
+
+
+class ScheduledOffsets(TensorDictModule):
+    """`base` (an ImpedancePolicy) plus a time-varying leg-length offset per leg and env: each
+    leg's target lengthened by e(tau) m, piecewise linear over `knots` (s after that env's first
+    foot contact; before it, the first knot's value) and zero from `end` on. Open-loop in the
+    time since touchdown: experiments/oracle.py searches its knots for one episode at a time.
+    Call set_offsets before each batch of episodes (it restarts the clock)."""
+
+    def __init__(self, base: ImpedancePolicy, knots, end: float, control_dt: float):
+        if not all(a < b for a, b in zip([*knots, end], [*knots, end][1:])):
+            raise ValueError(f"schedule knots {list(knots)} and end {end} must increase")
+        super().__init__(self.act, in_keys=[OBS_KEY], out_keys=["action"])
+        self.base = base
+        self.times = torch.tensor([*knots, end], dtype=torch.float32)
+        self.dt = control_dt
+        self.set_offsets(np.zeros((1, len(N.LEGS), len(knots))))
+
+    def set_offsets(self, offsets) -> None:
+        """offsets (B, 4, K) m, env b's legs' values at the K knots (B = 1: every env's);
+        restarts the clock."""
+        e = torch.as_tensor(np.asarray(offsets, dtype=np.float32))
+        if e.ndim != 3 or e.shape[1:] != (len(N.LEGS), len(self.times) - 1):
+            raise ValueError(f"offsets: shape {tuple(e.shape)}, expected "
+                             f"(envs, {len(N.LEGS)}, {len(self.times) - 1})")
+        self.values = torch.cat([e, torch.zeros_like(e[..., :1])], -1)     # (B, 4, K + 1)
+        self.step, self.touchdown = 0, None
+
+    def offset(self, touched: torch.Tensor) -> torch.Tensor:
+        """touched (B,) bool, this step's contact -> each leg's offset (B, 4), m."""
+        if self.touchdown is None:
+            self.touchdown = torch.full(touched.shape, -1, dtype=torch.long)
+        first = (self.touchdown < 0) & touched
+        self.touchdown = torch.where(first, torch.full_like(self.touchdown, self.step),
+                                     self.touchdown)
+        tau = ((self.step - self.touchdown) * self.dt).clamp(min=0.0).float()
+        tau = torch.where(self.touchdown < 0, torch.zeros_like(tau), tau)
+        self.step += 1
+        t = self.times
+        j = (torch.searchsorted(t, tau, right=True) - 1).clamp(0, len(t) - 2)       # (B,)
+        w = ((tau - t[j]) / (t[j + 1] - t[j])).clamp(0.0, 1.0)[:, None]
+        values = self.values
+        if values.shape[0] == 1:
+            values = values.expand(len(tau), -1, -1)
+        elif values.shape[0] != len(tau):
+            raise ValueError(f"offsets for {values.shape[0]} envs, observations of {len(tau)}")
+        rows = torch.arange(len(tau))
+        v0, v1 = values[rows, :, j], values[rows, :, j + 1]                      # (B, 4)
+        return v0 + w * (v1 - v0)
+
+    def act(self, obs: torch.Tensor) -> torch.Tensor:
+        b = self.base
+        touched = O.split(obs)["foot_contact"].amax(-1) > 0
+        e = self.offset(touched)
+        action = b.act(obs)
+        action[..., b.pitch] += b.ext * e.repeat_interleave(2, -1) / b.authority
+        return action.clamp(-1.0, 1.0)
