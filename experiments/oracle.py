@@ -126,6 +126,13 @@ class Schedule:
 FAMILIES = {"gains": Gains, "schedule": Schedule}
 
 
+def median_interval(x: np.ndarray, draws: int = 4000) -> list[float]:
+    """A 95 % bootstrap interval of the median of x over episodes (a fixed resampling seed)."""
+    rng = np.random.default_rng(0)
+    meds = np.median(x[rng.integers(0, len(x), (draws, len(x)))], axis=1)
+    return [float(v) for v in np.quantile(meds, [0.025, 0.975])]
+
+
 def objective(episodes: list[dict], ang_limit: float) -> np.ndarray:
     lin = np.array([e["peak_lin_acc"] for e in episodes])
     ang = np.array([e["peak_ang_acc"] for e in episodes])
@@ -347,6 +354,7 @@ def main():
                         "success": {k: float(np.mean([r[k]["success"] for r in h]))
                                     for k in med},
                         "oracle_over_tuned": float(np.median(med["oracle"] / med["tuned"])),
+                        "oracle_over_tuned_ci95": median_interval(med["oracle"] / med["tuned"]),
                         "share_at_least_25pct_below":
                             float(np.mean(med["oracle"] / med["tuned"] <= 0.75))}
     result = {"setup": {**setup, "family": family, "episodes": n, "stream": "eval",
@@ -382,7 +390,9 @@ def main():
         md.append(f"\nNeighbourhoods (every episode, {args.neighbours} candidates within "
                   f"{args.control_sigma} of each point): median peak tuned "
                   f"{hs['median_peak_lin']['tuned']:.2f}, oracle {hs['median_peak_lin']['oracle']:.2f}; "
-                  f"oracle / tuned per episode: median {hs['oracle_over_tuned']:.2f}, "
+                  f"oracle / tuned per episode: median {hs['oracle_over_tuned']:.2f} "
+                  f"(95 % bootstrap interval {hs['oracle_over_tuned_ci95'][0]:.2f}-"
+                  f"{hs['oracle_over_tuned_ci95'][1]:.2f}), "
                   f"{hs['share_at_least_25pct_below']:.2f} of episodes at least 25 % below.")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"oracle_{family}.json").write_text(jsonio.dumps(result, indent=1))
