@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import RESULTS, ROOT, policy_episodes
+from common import ROOT, policy_episodes, write_result
 
 from lunar_exp import jsonio
 
@@ -129,10 +129,7 @@ def main():
     md.append("\nBaselines on validation: " + "; ".join(
         f"{b} {s['tune']['success']:.2f} / {s['tune']['median_peak_lin']:.2f} / "
         f"{s['tune']['return']:.0f}" for b, s in vb.items()))
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(jsonio.dumps(result, indent=1))
-    (RESULTS / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, md)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,16 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
 
 
+def write_result(name: str, result: dict, md: list[str]) -> None:
+    """experiments/results/NAME.json (the data) and NAME.md (its table, also printed)."""
+    from lunar_exp import jsonio
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"{name}.json").write_text(jsonio.dumps(result, indent=1))
+    (RESULTS / f"{name}.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
 def policies(checkpoint: str | None) -> dict:
     """name -> policy module: always the nominal posture, plus a checkpoint when given."""
     from lunar_exp.evaluate import load_policy

@@ -48,7 +48,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
 import numpy as np
-from common import RESULTS, ROOT, policy_episodes
+from common import ROOT, policy_episodes, write_result
 from tune_impedance import BOUNDS
 
 from lunar_exp import jsonio
@@ -394,10 +394,7 @@ def main():
                   f"(95 % bootstrap interval {hs['oracle_over_tuned_ci95'][0]:.2f}-"
                   f"{hs['oracle_over_tuned_ci95'][1]:.2f}), "
                   f"{hs['share_at_least_25pct_below']:.2f} of episodes at least 25 % below.")
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"oracle_{family}.json").write_text(jsonio.dumps(result, indent=1))
-    (RESULTS / f"oracle_{family}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(f"oracle_{family}", result, md)
 
 
 if __name__ == "__main__":
