@@ -126,6 +126,21 @@ class Schedule:
 FAMILIES = {"gains": Gains, "schedule": Schedule}
 
 
+# The episode's drawn parameters the oracle's choices are read against (sim/episode.Episode).
+DRAWN = ("total_mass", "vertical_velocity", "horizontal_velocity", "slope", "stiffness_modulus",
+         "friction_angle", "protrusion_count", "initial_gap")
+
+
+def drawn_parameters(cfg, n: int) -> dict:
+    """DRAWN of evaluation episodes 0..n-1 (seed 0): each env's first episode is the first
+    draw of its stream (sim/episode.start_episode) -> name -> (n,) values."""
+    from lunar_exp.seeding import stream
+    from lunar_exp.sim.episode import sample_episode
+
+    eps = [sample_episode(cfg.randomization, cfg.env, stream(0, k, "eval")) for k in range(n)]
+    return {d: np.array([getattr(e, d) for e in eps], float) for d in DRAWN}
+
+
 def median_interval(x: np.ndarray, draws: int = 4000) -> list[float]:
     """A 95 % bootstrap interval of the median of x over episodes (a fixed resampling seed)."""
     rng = np.random.default_rng(0)
@@ -357,6 +372,19 @@ def main():
                         "oracle_over_tuned_ci95": median_interval(med["oracle"] / med["tuned"]),
                         "share_at_least_25pct_below":
                             float(np.mean(med["oracle"] / med["tuned"] <= 0.75))}
+    # What the oracle's choices follow: Spearman rank correlations, over the episodes, of its
+    # per-episode gain (and, for the gains family, of each gain it chose) with the drawn
+    # parameters; |rho| > 0.35 is p < 0.05 at 32 episodes.
+    from scipy.stats import spearmanr
+
+    chosen = {}
+    if hood_summary:
+        chosen["oracle / tuned (neighbourhoods)"] = med["oracle"] / med["tuned"]
+    if family == "gains":
+        chosen.update({g: np.array([e["gains"][g] for e in eps]) for g in GAINS})
+    drawn = drawn_parameters(cfg, n)
+    follows = {y: {d: float(spearmanr(v, x)[0]) for d, x in drawn.items()}
+               for y, v in chosen.items()}
     result = {"setup": {**setup, "family": family, "episodes": n, "stream": "eval",
                         "eval_seed": 0, "checkpoint": args.checkpoint,
                         **({"search_bounds": SEARCH} if family == "gains" else
@@ -366,7 +394,8 @@ def main():
                                     "share_at_least_25pct_below": float(np.mean(ratio <= 0.75))},
               "control": control_summary, "neighbourhoods": hood_summary, "episodes": eps,
               "control_episodes": [control[str(k)] for k in range(n_c)],
-              "neighbourhood_episodes": [hoods[str(k)] for k in range(n)] if args.neighbours else []}
+              "neighbourhood_episodes": [hoods[str(k)] for k in range(n)] if args.neighbours else [],
+              "follows": follows}
     what = {"gains": "gains chosen per episode",
             "schedule": "leg-length schedules chosen per episode on top of the tuned law"}[family]
     md = [f"# The controller's oracle: {what} ({n} envelope evaluation episodes; "
@@ -394,6 +423,12 @@ def main():
                   f"(95 % bootstrap interval {hs['oracle_over_tuned_ci95'][0]:.2f}-"
                   f"{hs['oracle_over_tuned_ci95'][1]:.2f}), "
                   f"{hs['share_at_least_25pct_below']:.2f} of episodes at least 25 % below.")
+    if follows:
+        md += ["\nWhat the oracle's choices follow: Spearman rank correlation over the episodes "
+               "with the episode's drawn parameters (|rho| > 0.35: p < 0.05 at 32 episodes).\n",
+               "| per episode | " + " | ".join(DRAWN) + " |", "|---|" + "---|" * len(DRAWN)]
+        md += [f"| {y} | " + " | ".join(f"{r[d]:+.2f}" for d in DRAWN) + " |"
+               for y, r in follows.items()]
     write_result(f"oracle_{family}", result, md)
 
 
