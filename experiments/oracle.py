@@ -33,7 +33,7 @@ partly luck. Two measures of it:
   many of the tuned point, on every episode; the ratio of their median peaks is what the
   oracle's point buys once its own luck is averaged out.
 
-Usage: python experiments/oracle.py [--family gains|schedule] [--episodes 32]
+Usage: python experiments/oracle.py [--family gains|schedule] [--episodes 64]
        [--population 32] [--generations 8] [--workers 2] [--control-episodes 16]
        [--control-sigma 0.01] [--neighbours 32] [--checkpoint policies/residual_impedance.pt]
 Writes experiments/results/oracle_<family>.{json,md}; finished episodes are cached in
@@ -263,7 +263,7 @@ def search_episode(family: str, index: int, population: int, generations: int,
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--family", choices=sorted(FAMILIES), default="gains")
-    p.add_argument("--episodes", type=int, default=32)
+    p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--population", type=int, default=32)
     p.add_argument("--generations", type=int, default=8)
     p.add_argument("--workers", type=int, default=2)
@@ -374,7 +374,7 @@ def main():
                             float(np.mean(med["oracle"] / med["tuned"] <= 0.75))}
     # What the oracle's choices follow: Spearman rank correlations, over the episodes, of its
     # per-episode gain (and, for the gains family, of each gain it chose) with the drawn
-    # parameters; |rho| > 0.35 is p < 0.05 at 32 episodes.
+    # parameters; |rho| above ~1.96 / sqrt(n - 1) is p < 0.05 (0.35 at 32 episodes).
     from scipy.stats import spearmanr
 
     chosen = {}
@@ -425,7 +425,8 @@ def main():
                   f"{hs['share_at_least_25pct_below']:.2f} of episodes at least 25 % below.")
     if follows:
         md += ["\nWhat the oracle's choices follow: Spearman rank correlation over the episodes "
-               "with the episode's drawn parameters (|rho| > 0.35: p < 0.05 at 32 episodes).\n",
+               f"with the episode's drawn parameters (|rho| > {1.96 / np.sqrt(n - 1):.2f}: "
+               f"p < 0.05 at {n} episodes).\n",
                "| per episode | " + " | ".join(DRAWN) + " |", "|---|" + "---|" * len(DRAWN)]
         md += [f"| {y} | " + " | ".join(f"{r[d]:+.2f}" for d in DRAWN) + " |"
                for y, r in follows.items()]
