@@ -142,7 +142,8 @@ class ScheduledOffsets(TensorDictModule):
     leg's target lengthened by e(tau) m, piecewise linear over `knots` (s after that env's first
     foot contact; before it, the first knot's value) and zero from `end` on. Open-loop in the
     time since touchdown: experiments/oracle.py searches its knots for one episode at a time.
-    Call set_offsets before each batch of episodes (it restarts the clock)."""
+    The offset is added to the law's (saturated) action and the sum saturated again. Call
+    set_offsets before each batch of episodes (it restarts the clock)."""
 
     def __init__(self, base: ImpedancePolicy, knots, end: float, control_dt: float):
         if not all(a < b for a, b in zip([*knots, end], [*knots, end][1:])):
