@@ -73,6 +73,11 @@ def to_gains(u: np.ndarray) -> dict:
     return {k: lo + u[:, i] * (hi - lo) for i, (k, (lo, hi)) in enumerate(SEARCH.items())}
 
 
+def from_gains(gains) -> np.ndarray:
+    """Gain name -> value (a mapping holding GAINS) -> its point (7,) of the unit cube."""
+    return np.array([(float(gains[k]) - lo) / (hi - lo) for k, (lo, hi) in SEARCH.items()])
+
+
 def to_offsets(u: np.ndarray) -> np.ndarray:
     """(P, 4 x K) points of the unit cube (leg-major) -> leg-length offsets (P, 4, K), m."""
     return (np.clip(u, 0.0, 1.0) - 0.5).reshape(len(u), 4, len(KNOTS)) * 2 * OFFSET_RANGE
@@ -85,8 +90,7 @@ class Gains:
         from lunar_exp.rl.impedance import ImpedancePolicy
 
         self.policy = ImpedancePolicy(cfg, cfg.controller)
-        self.tuned = np.array([(float(cfg.controller[k]) - lo) / (hi - lo)
-                               for k, (lo, hi) in SEARCH.items()])
+        self.tuned = from_gains(cfg.controller)
 
     def set(self, u: np.ndarray) -> None:
         self.policy.set_gains(to_gains(u))
@@ -97,7 +101,7 @@ class Gains:
 
     @staticmethod
     def point(record: dict) -> np.ndarray:
-        return np.array([(record["gains"][k] - lo) / (hi - lo) for k, (lo, hi) in SEARCH.items()])
+        return from_gains(record["gains"])
 
 
 class Schedule:
@@ -172,6 +176,12 @@ class EpisodeScorer:
         self.family = FAMILIES[family](cfg)
         self.tuned = self.family.tuned
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.env.close()
+
     def __call__(self, index: int, u: np.ndarray) -> list[dict]:
         from lunar_exp.rl.policies import evaluate_policy
 
@@ -200,12 +210,9 @@ def jitter_episode(family: str, index: int, population: int, batches: int, sigma
     """The control: the best of population x batches candidates (the search's budget) within
     `sigma` of the tuned point on episode `index`: what a search gains from the peak's
     sensitivity to tiny changes (contact switching) rather than from a better point."""
-    score = EpisodeScorer(family, population)
-    try:
+    with EpisodeScorer(family, population) as score:
         eps = jitter(score, index, score.tuned, population * batches, sigma,
                      np.random.default_rng([seed, index, 1]))
-    finally:
-        score.env.close()
     f = objective(eps, score.ang_limit)
     return {"index": index, "best": _peaks(eps[int(np.argmin(f))]),
             "spread_peak_lin": float(np.std([e["peak_lin_acc"] for e in eps]))}
@@ -215,36 +222,32 @@ def neighbourhood_episode(family: str, index: int, oracle: list, population: int
                           sigma: float, seed: int) -> dict:
     """Median peaks of n candidates within `sigma` of the oracle's point and of the tuned one
     on episode `index`: each point's worth with its own luck averaged out."""
-    score = EpisodeScorer(family, population)
     rng = np.random.default_rng([seed, index, 2])
     out = {"index": index}
-    try:
+    with EpisodeScorer(family, population) as score:
         for name, centre in (("tuned", score.tuned), ("oracle", np.asarray(oracle))):
             eps = jitter(score, index, centre, n, sigma, rng)
             out[name] = {"median_peak_lin": float(np.median([e["peak_lin_acc"] for e in eps])),
                          "median_peak_ang": float(np.median([e["peak_ang_acc"] for e in eps])),
                          "success": float(np.mean([e["success"] for e in eps]))}
-    finally:
-        score.env.close()
     return out
 
 
 def search_episode(family: str, index: int, population: int, generations: int,
                    seed: int) -> dict:
     """The cross-entropy search on evaluation episode `index`."""
-    score = EpisodeScorer(family, population)
-    ang_limit, env, tuned = score.ang_limit, score.env, score.tuned
     rng = np.random.default_rng([seed, index])
-    mean, sigma = tuned.copy(), np.full(len(tuned), 0.25)
-    best_u, best_f, best_ep, first_ep = tuned, np.inf, None, None
-    history = []
     elite_n = max(2, population // 4)
-    try:
+    history = []
+    with EpisodeScorer(family, population) as score:
+        tuned = score.tuned
+        mean, sigma = tuned.copy(), np.full(len(tuned), 0.25)
+        best_u, best_f, best_ep, first_ep = tuned, np.inf, None, None
         for g in range(generations):
             u = np.clip(mean + sigma * rng.standard_normal((population, len(tuned))), 0.0, 1.0)
             u[0] = best_u                        # generation 0: the tuned point; then the best
             eps = score(index, u)
-            f = objective(eps, ang_limit)
+            f = objective(eps, score.ang_limit)
             if g == 0:
                 first_ep = eps[0]
             i = int(np.argmin(f))
@@ -254,8 +257,6 @@ def search_episode(family: str, index: int, population: int, generations: int,
             mean = elite.mean(0)
             sigma = np.maximum(0.7 * elite.std(0) + 0.3 * sigma, 0.02)
             history.append(round(best_f, 4))
-    finally:
-        env.close()
     return {"index": index, "tuned": _peaks(first_ep), "oracle": _peaks(best_ep),
             "objective_by_generation": history, **score.family.describe(best_u)}
 

@@ -171,8 +171,8 @@ class ScheduledOffsets(TensorDictModule):
         first = (self.touchdown < 0) & touched
         self.touchdown = torch.where(first, torch.full_like(self.touchdown, self.step),
                                      self.touchdown)
-        tau = ((self.step - self.touchdown) * self.dt).clamp(min=0.0).float()
-        tau = torch.where(self.touchdown < 0, torch.zeros_like(tau), tau)
+        since = torch.where(self.touchdown < 0, 0, self.step - self.touchdown)   # steps, >= 0
+        tau = (since * self.dt).float()
         self.step += 1
         t = self.times
         j = (torch.searchsorted(t, tau, right=True) - 1).clamp(0, len(t) - 2)       # (B,)
