@@ -236,9 +236,8 @@ def main():
     # Every policy's eval.json on every scenario, read once: name -> scenario -> result.
     overrides = {b: [f"policy={b}"] for b in BASELINES}
     # the training overrides that change what a checkpoint means apply to its evaluation too
-    from lunar_exp.rl.checkpoint import MEANING
-    meaning = [o for o in args.extra if o.split("=")[0].lstrip("+") in MEANING
-               or o.startswith("controller.")]
+    from lunar_exp.rl.checkpoint import is_meaning_key
+    meaning = [o for o in args.extra if is_meaning_key(o.split("=")[0])]
     for variant, seeds_dirs in runs.items():
         for s, d in seeds_dirs.items():
             overrides[f"{variant}_s{s}"] = ["policy=checkpoint", *variant_overrides(variant),

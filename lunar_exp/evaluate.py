@@ -38,6 +38,7 @@ def policy_config(cfg, which: str | None = None):
     with open_dict(cfg):
         cfg.task.action.base = "nominal"
         cfg.task.action.residual = True
+        cfg.task.action.space = "joints"
     return cfg
 
 

@@ -329,6 +329,17 @@ def validate(cfg, config_name: str | None = None) -> None:
     if base != "nominal" and not task.action.residual:
         raise ConfigError(f"task.action.base={base}: a base controller needs residual actions "
                           "(task.action.residual=true); end-to-end targets take base=nominal")
+    from lunar_exp.task.landing import SPACES
+    space = task.action.get("space", "joints")
+    if space not in SPACES:
+        raise ConfigError(f"task.action.space={space!r}: allowed {list(SPACES)}")
+    if space == "gains":
+        if base != "impedance":
+            raise ConfigError(f"task.action.space=gains: modulates the base controller's gains; "
+                              f"needs task.action.base=impedance, not {base}")
+        for key in ("stiffness_factor", "damping_factor"):
+            _num(cfg, f"task.action.gains.{key}", lo=1, lo_open=True)
+        _num(cfg, "task.action.gains.extension_range", lo=0, hi=0.5, lo_open=True)
     for key, lo, hi in (("stiffness_scale", 0, None), ("damping_scale", 0, None),
                         ("extension", -0.5, 0.5), ("retraction", 0, 1), ("retraction_start", 0, None),
                         ("attitude_gain", None, None), ("attitude_rate_gain", None, None)):

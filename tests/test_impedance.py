@@ -158,12 +158,73 @@ def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
         env.close()
 
 
-def test_an_unknown_base_is_named(cfg):
-    from lunar_exp.task.landing import base_controller
+def test_an_unknown_base_or_space_is_named(cfg):
+    from lunar_exp.task.landing import action_map
 
-    bad = compose(["task.action.base=pid"], config_name="evaluate")
-    with pytest.raises(ValueError, match="task.action.base"):
-        base_controller(bad)
+    for bad, key in ((["task.action.base=pid"], "task.action.base"),
+                     (["task.action.space=torques"], "task.action.space"),
+                     (["task.action.base=nominal", "task.action.space=gains"], "task.action.space")):
+        with pytest.raises(ValueError, match=key):
+            action_map(compose(bad, config_name="evaluate"))
+
+
+def _gains_cfg(*over):
+    return compose(["task.action.base=impedance", "task.action.space=gains", *over],
+                   config_name="evaluate")
+
+
+def test_a_gain_action_is_the_law_with_those_gains(cfg):
+    """space=gains: a = 0 is the controller; a = +-1 in one gain on every leg is the law with
+    that gain times its factor (or plus its range); one leg's action moves only that leg."""
+    from lunar_exp.rl.impedance import LEG_GAINS, GainModulation
+
+    gcfg = _gains_cfg("task.action.gains.stiffness_factor=1.5")
+    mod, tuned = GainModulation(gcfg), dict(gcfg.controller)
+    obs = _obs(np.random.default_rng(5), n=4, clearance=0.5)
+    law = ImpedancePolicy(gcfg, tuned).act(obs)
+    a = torch.zeros(4, len(N.LEGS), len(LEG_GAINS))
+    # (float32 gains against the law's float ones: equal to rounding)
+    torch.testing.assert_close(mod(obs, a.reshape(4, -1)), law, rtol=0, atol=1e-6)
+    r = gcfg.task.action.gains
+    for g, (key, value) in enumerate((("stiffness_scale", tuned["stiffness_scale"] * 1.5),
+                                      ("damping_scale", tuned["damping_scale"] / r.damping_factor),
+                                      ("extension", tuned["extension"] + r.extension_range))):
+        sign = -1.0 if key == "damping_scale" else 1.0
+        b = a.clone()
+        b[..., g] = sign
+        torch.testing.assert_close(mod(obs, b.reshape(4, -1)),
+                                   ImpedancePolicy(gcfg, {**tuned, key: value}).act(obs))
+    one = a.clone()
+    one[:, 2, 2] = 0.5                                  # the third leg's extension only
+    moved = ((mod(obs, one.reshape(4, -1)) - law).abs() > 1e-4).any(0)
+    leg = N.LEGS[2]
+    assert moved.tolist() == [j.startswith(leg) and not j.endswith("hip_roll") for j in N.JOINTS]
+
+
+def test_the_env_applies_the_gain_action(cfg):
+    """An env on space=gains lands a zero action as the controller (to rounding, see above) and
+    a doubled stiffness on every leg otherwise."""
+    from tensordict.nn import TensorDictModule
+
+    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.rl.models import OBS_KEY
+    from lunar_exp.rl.policies import NominalPolicy, evaluate_policy
+
+    stiff = torch.tensor([1.0, 0.0, 0.0] * len(N.LEGS))
+    stiffer = TensorDictModule(lambda x: stiff.expand(*x.shape[:-1], -1), in_keys=[OBS_KEY],
+                               out_keys=["action"])
+    out = []
+    for space, policy in (("joints", NominalPolicy()), ("gains", NominalPolicy()), ("gains", stiffer)):
+        c = _gains_cfg("policy=nominal", f"task.action.space={space}")
+        env = make_env(c, 2, seed=3, randomization=scenario_randomization(c), purpose="tune")
+        try:
+            assert env.action_spec.shape[-1] == 12
+            out.append(np.array([e["return"] for e in evaluate_policy(env, policy, 2, 400)]))
+        finally:
+            env.close()
+    controller, zero, doubled = out
+    np.testing.assert_allclose(zero, controller, rtol=1e-3)
+    assert np.abs(doubled - controller).min() > 1.0
 
 
 def test_the_baselines_run_about_the_nominal_posture_whatever_the_base():
@@ -174,6 +235,9 @@ def test_the_baselines_run_about_the_nominal_posture_whatever_the_base():
     assert policy_config(based, "nominal").task.action.base == "nominal"
     assert based.task.action.base == "impedance"                 # the caller's config untouched
     assert policy_config(based, "policies/x.pt").task.action.base == "impedance"
+    gains = compose(["policy=impedance", "task.action.base=impedance", "task.action.space=gains"],
+                    config_name="evaluate")
+    assert policy_config(gains).task.action.space == "joints"
 
 
 def test_a_schedule_offsets_each_leg_from_its_first_contact(cfg):

@@ -49,6 +49,10 @@ BAD_TRAIN = [
     (["task.success.window=100"], "task.success.window"),
     (["task.success.contact_ratio=2"], "task.success.contact_ratio"),
     (["task.observation.frame=body"], "task.observation.frame"),
+    (["task.action.space=torques"], "task.action.space"),
+    (["task.action.space=gains", "task.action.base=nominal"], "task.action.space"),
+    (["task.action.space=gains", "task.action.gains.stiffness_factor=0.5"],
+     "task.action.gains.stiffness_factor"),
     (["reward.terms.alive.weight=nan"], "reward.terms.alive.weight"),
     (["reward.terms.alive.weight=-inf"], "reward.terms.alive.weight"),
     (["reward.terms.alive.weight=banana"], "reward.terms.alive.weight"),
@@ -186,6 +190,7 @@ MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),
            (["task.action.scale_deg=5"], "task.action.scale_deg"),
            (["task.action.residual=false"], "task.action.residual"),
            (["task.action.base=nominal"], "task.action.base"),
+           (["task.action.space=gains"], "task.action.space"),
            (["env.control_timestep=0.04"], "env.control_timestep")]
 
 

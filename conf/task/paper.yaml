@@ -37,3 +37,13 @@ action:                                   # policy output a in [-1, 1]^12 (paper
                                           # controller's action (conf/controller); nominal: a
                                           # about the nominal posture (the paper's residual)
   scale_deg: 25.0                         # residual authority per joint
+  space: joints                           # joints: a is the 12 joint residuals or targets (the
+                                          # paper's); gains (ours, needs base=impedance): a
+                                          # modulates the base controller's per-leg stiffness,
+                                          # damping and leg extension every control step
+                                          # (docs/formulation.md "Variable impedance")
+  gains:                                  # space=gains: what a = +-1 per leg spans
+    stiffness_factor: 2.0                 # rho x f^a: 1/2 to 2 x the controller's stiffness
+    damping_factor: 2.0                   # eta x f^a
+    extension_range: 0.06                 # m, e + r a (the leg-length schedules' range,
+                                          # experiments/oracle.py)

@@ -17,7 +17,7 @@ from lunar_exp.sim import episode as E
 from lunar_exp.sim import names as N
 from lunar_exp.sim.model import build_arena, describe
 from lunar_exp.task import observations as O
-from lunar_exp.task.landing import LandingLogic
+from lunar_exp.task.landing import LandingLogic, action_size
 
 
 class LandingTask(composer.Task):
@@ -47,7 +47,7 @@ class LandingTask(composer.Task):
         return self._task_observables
 
     def action_spec(self, physics):
-        return specs.BoundedArray((N.N_JOINTS,), np.float64, -1.0, 1.0, name="residual")
+        return specs.BoundedArray((action_size(self._cfg),), np.float64, -1.0, 1.0, name="action")
 
     def after_compile(self, physics, random_state):
         self.compiled = describe(physics.model.ptr, self._cfg)

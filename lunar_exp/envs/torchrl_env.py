@@ -21,9 +21,8 @@ from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from lunar_exp import seeding
-from lunar_exp.sim.names import N_JOINTS
 from lunar_exp.task import observations as O
-from lunar_exp.task.landing import DIAGNOSTICS
+from lunar_exp.task.landing import DIAGNOSTICS, action_size
 
 DIAGNOSTIC_NAMES = tuple(DIAGNOSTICS)
 
@@ -58,7 +57,7 @@ class LandingEnvBase(EnvBase):
         obs["reward_terms"] = Unbounded(shape=(*b, len(term_names)), dtype=torch.float32)
         obs["diagnostics"] = Unbounded(shape=(*b, len(DIAGNOSTIC_NAMES)), dtype=torch.float32)
         self.observation_spec = Composite(obs, shape=b)
-        self.action_spec = Bounded(-1.0, 1.0, shape=(*b, N_JOINTS), dtype=torch.float32)
+        self.action_spec = Bounded(-1.0, 1.0, shape=(*b, action_size(self.cfg)), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
         self.done_spec = Composite(
             done=Binary(1, shape=(*b, 1), dtype=torch.bool),

@@ -23,9 +23,10 @@ READABLE = (1, 2)
 # other values of these (observation frame and contact threshold, action mapping, timing).
 MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
            "task.action.residual", "task.action.scale_deg", "task.action.base",
-           "env.control_timestep", "env.physics_timestep")
+           "task.action.space", "env.control_timestep", "env.physics_timestep")
 # The value a checkpoint from before a key existed was trained with.
-MEANING_DEFAULTS = {"task.action.base": "nominal"}
+MEANING_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints"}
+GAIN_RANGES = ("stiffness_factor", "damping_factor", "extension_range")   # task.action.gains
 
 
 def git_revision() -> str:
@@ -141,12 +142,22 @@ def load(path, cfg=None) -> dict:
 
 
 def _meaning_keys(config: dict) -> tuple[str, ...]:
-    """MEANING, and on base=impedance the controller's gains: a residual about the classical
-    controller means something only with them."""
+    """MEANING, on base=impedance the controller's gains (a residual about the classical
+    controller, or a modulation of its gains, means something only with them) and on
+    space=gains what the action's range spans."""
     from lunar_exp.rl.impedance import GAINS
 
     based = _select(config, "task.action.base") == "impedance"
-    return MEANING + (tuple(f"controller.{g}" for g in GAINS) if based else ())
+    gains = _select(config, "task.action.space") == "gains"
+    return MEANING + (tuple(f"controller.{g}" for g in GAINS) if based else ()) \
+        + (tuple(f"task.action.gains.{r}" for r in GAIN_RANGES) if gains else ())
+
+
+def is_meaning_key(key: str) -> bool:
+    """Whether an override of `key` can change what a checkpoint's actions mean (a study passes
+    such overrides on to the checkpoint's evaluation)."""
+    key = key.lstrip("+")
+    return key in MEANING or key.startswith(("controller.", "task.action.gains."))
 
 
 def _with_default(key: str, value):

@@ -12,7 +12,6 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from lunar_exp.sim.names import N_JOINTS
 from lunar_exp.task import observations as O
 
 
@@ -38,12 +37,14 @@ class DeterministicActor(nn.Module):
 def export_actor(actor, path: Path, env_overrides=()) -> Path:
     """env_overrides (rl.checkpoint.meaning_overrides): what the actions mean, stored in the
     layout; on task.action.base=impedance the file is the residual alone, to be added to the
-    controller's action with those gains."""
+    controller's action with those gains, and on task.action.space=gains its output is the
+    per-leg gain modulation (lunar_exp.rl.impedance.GainModulation)."""
     # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
     # Every op is batch-agnostic, so the trace serves any batch size.
     example = torch.zeros(2, O.SIZE)
     module = torch.jit.trace(DeterministicActor(actor).eval(), example)
-    layout = {"observations": [[k, n] for k, n in O.OBSERVATIONS.items()], "action_size": N_JOINTS,
+    action_size = int(module(example).shape[-1])
+    layout = {"observations": [[k, n] for k, n in O.OBSERVATIONS.items()], "action_size": action_size,
               "action_bounds": [-1.0, 1.0], "env_overrides": list(env_overrides)}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -43,6 +43,8 @@ from lunar_exp.task import observations as O
 
 GAINS = ("stiffness_scale", "damping_scale", "extension", "retraction", "retraction_start",
          "attitude_gain", "attitude_rate_gain")
+# What a policy's action sets per leg under task.action.space=gains (GainModulation).
+LEG_GAINS = ("stiffness", "damping", "extension")
 
 
 def leg_jacobian(cfg) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +121,12 @@ class ImpedancePolicy(TensorDictModule):
         self.gains = {g: value(gains[g]) for g in GAINS}
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        g = self.gains
+        return self.law(obs, self.gains)
+
+    def law(self, obs: torch.Tensor, g: dict) -> torch.Tensor:
+        """The action of gains `g` (GAINS -> a number, a (B, 1) tensor: one per env, or for
+        stiffness_scale, damping_scale and extension a (B, 8) tensor: one per leg, each value
+        twice, for the leg's hip and knee pitch slots)."""
         o = O.split(obs)
         dev = o["joint_pos"][..., self.pitch]                            # (..., 8)
         qd = o["joint_vel"][..., self.pitch]
@@ -193,3 +200,34 @@ class ScheduledOffsets(TensorDictModule):
         action = b.act(obs)
         action[..., b.pitch] += b.ext * e.repeat_interleave(2, -1) / b.authority
         return action.clamp(-1.0, 1.0)
+
+
+class GainModulation:
+    """task.action.space=gains: the policy's action a in [-1, 1]^12 modulates the classical
+    law's gains every control step, per leg (leg-major, LEG_GAINS within a leg):
+
+        rho_i = rho * f_rho ** a_i,rho     eta_i = eta * f_eta ** a_i,eta     e_i = e + r_e a_i,e
+
+    (f_rho, f_eta, r_e: task.action.gains; rho, eta, e and the other gains: conf/controller).
+    a = 0 is the controller; the applied joint action is the law's, saturated as any policy's."""
+
+    def __init__(self, cfg):
+        self.law = ImpedancePolicy(cfg, cfg.controller)
+        r = cfg.task.action.gains
+        self.log_factors = torch.tensor([math.log(float(r.stiffness_factor)),
+                                         math.log(float(r.damping_factor))])
+        self.extension_range = float(r.extension_range)
+
+    def gains(self, action: torch.Tensor) -> dict:
+        """action (B, 12) -> the law's gains: per leg (B, 8) for LEG_GAINS, the rest as tuned."""
+        a = action.clamp(-1.0, 1.0).reshape(*action.shape[:-1], len(N.LEGS), len(LEG_GAINS))
+        base = self.law.gains
+        per_leg = {
+            "stiffness_scale": base["stiffness_scale"] * torch.exp(self.log_factors[0] * a[..., 0]),
+            "damping_scale": base["damping_scale"] * torch.exp(self.log_factors[1] * a[..., 1]),
+            "extension": base["extension"] + self.extension_range * a[..., 2],
+        }
+        return {**base, **{k: v.repeat_interleave(2, -1) for k, v in per_leg.items()}}
+
+    def __call__(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.law.law(obs, self.gains(action))

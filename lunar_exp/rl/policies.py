@@ -29,7 +29,10 @@ def checkpoint_policy(path, cfg=None):
     from lunar_exp.task import observations as O
 
     ck = ckpt_io.load(path, cfg)
-    algo = make_algorithm(OmegaConf.create(ck["config"]["algo"]), O.SIZE, "cpu")
+    from lunar_exp.task.landing import action_size
+
+    config = OmegaConf.create(ck["config"])
+    algo = make_algorithm(config.algo, O.SIZE, "cpu", action_size(config))
     algo.load_state_dict(ck["state"], with_optimizer=False)
     return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
 

@@ -107,7 +107,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.eval.seed, randomization=eval_rand,
                         purpose=periodic_stream(cfg))
     videos = EvalVideos(cfg, run_dir, eval_rand)
-    algorithm = make_algorithm(algo_cfg, obs_size(env.observation_spec), device)
+    algorithm = make_algorithm(algo_cfg, obs_size(env.observation_spec), device,
+                               env.action_spec.shape[-1])
     frames, iteration, best = 0, 0, -math.inf
     if start is not None:
         algorithm.load_state_dict(start["state"])

@@ -64,28 +64,55 @@ class StepResult:
 
 
 BASES = ("nominal", "impedance")
+SPACES = ("joints", "gains")
 
 
-def base_controller(cfg):
-    """task.action.base -> None (the policy's action about the nominal posture, the paper's
-    residual) or a function observation (B, D) -> action (B, 12) that the policy's action is
-    added to (impedance: the classical controller of conf/controller, a residual policy on a
-    classical one; docs/formulation.md "Residual base")."""
-    base = cfg.task.action.get("base", "nominal")
-    if base == "nominal":
-        return None
-    if base != "impedance":
+def action_size(cfg) -> int:
+    """The policy's action dimension: 12 joint residuals or targets (task.action.space=joints),
+    or per leg its LEG_GAINS modulations (gains)."""
+    if cfg.task.action.get("space", "joints") == "gains":
+        from lunar_exp.rl.impedance import LEG_GAINS
+        return len(N.LEGS) * len(LEG_GAINS)
+    return N.N_JOINTS
+
+
+def action_map(cfg):
+    """task.action.{base, space} -> None (the policy's action is the joint action: about the
+    nominal posture, the paper's residual, or end-to-end targets) or a function (observation
+    (B, D), action (B, A)) -> the joint action applied (B, 12), saturated: with base=impedance
+    the classical controller of conf/controller plus the policy's action (space=joints, a
+    residual policy on a classical one; docs/formulation.md "Residual base"), or its law with
+    the gains the action modulates (space=gains; "Variable impedance")."""
+    act = cfg.task.action
+    base, space = act.get("base", "nominal"), act.get("space", "joints")
+    if base not in BASES:
         raise ValueError(f"task.action.base={base!r}: allowed {list(BASES)}")
+    if space not in SPACES:
+        raise ValueError(f"task.action.space={space!r}: allowed {list(SPACES)}")
+    if base == "nominal":
+        if space != "joints":
+            raise ValueError(f"task.action.space={space}: modulates a base controller's gains; "
+                             "needs task.action.base=impedance")
+        return None
     import torch
 
-    from lunar_exp.rl.impedance import ImpedancePolicy   # the same law as policy=impedance
+    from lunar_exp.rl.impedance import GainModulation, ImpedancePolicy   # policy=impedance's law
 
+    if space == "gains":
+        modulated = GainModulation(cfg)
+
+        def apply(obs: np.ndarray, a: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                out = modulated(torch.from_numpy(obs), torch.from_numpy(a).float())
+            return out.numpy().astype(np.float64)
+        return apply
     law = ImpedancePolicy(cfg, cfg.controller)
 
-    def act(obs: np.ndarray) -> np.ndarray:
+    def apply(obs: np.ndarray, a: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            return law.act(torch.from_numpy(obs)).numpy().astype(np.float64)
-    return act
+            base_action = law.act(torch.from_numpy(obs)).numpy().astype(np.float64)
+        return np.clip(a + base_action, -1.0, 1.0)
+    return apply
 
 
 class LandingLogic:
@@ -110,7 +137,8 @@ class LandingLogic:
         k = cfg.env.protrusions.max_count
         self.tilt = np.tile(np.eye(3), (batch, 1, 1))
         self.rocks = np.zeros((batch, k, 4))
-        self.base = base_controller(cfg)
+        self.action_map = action_map(cfg)
+        self.action_size = action_size(cfg)
         self._alloc()
 
     # ---- state -------------------------------------------------------------------------
@@ -129,23 +157,23 @@ class LandingLogic:
         self.phase = np.zeros(B, dtype=np.int64)
         self.min_clearance = np.full(B, np.inf)
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
-        self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what the base controller reads
+        self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what action_map reads
 
     def applied_action(self, action: np.ndarray) -> np.ndarray:
-        """The policy's action in [-1, 1] -> the action applied: with a base controller, its
-        action (from the observation the policy acted on) plus the policy's, saturated."""
+        """The policy's action in [-1, 1] -> the joint action applied (action_map), from the
+        observation the policy acted on."""
         a = np.clip(action, -1.0, 1.0)
-        if self.base is None:
+        if self.action_map is None:
             return a
-        return np.clip(a + self.base(self.last_obs), -1.0, 1.0)
+        return self.action_map(self.last_obs, a)
 
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
         stepper's actions pass here: a wrong shape or a non-finite value is refused (a NaN
         would reach the PD and make the reward NaN)."""
         action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.B, N.N_JOINTS):
-            raise ValueError(f"action of shape {action.shape}: expected ({self.B}, {N.N_JOINTS})")
+        if action.shape != (self.B, self.action_size):
+            raise ValueError(f"action of shape {action.shape}: expected ({self.B}, {self.action_size})")
         if not np.isfinite(action).all():
             rows = np.flatnonzero(~np.isfinite(action).all(-1)).tolist()
             raise ValueError(f"action: non-finite values in env rows {rows}; actions must be "
@@ -219,8 +247,8 @@ class LandingLogic:
                                   self.task_cfg.phases.rest_velocity)
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
-        """action (B, 12): the policy's, as given to joint_targets for this step (the base
-        controller's part is added here again for the rewards); sensordata (B, S, nsensordata)."""
+        """action (B, A): the policy's, as given to joint_targets for this step (mapped to the
+        applied joint action here again for the rewards); sensordata (B, S, nsensordata)."""
         t = self.task_cfg
         rows = slice(None)
         sig = extract(self.layout, sensordata, self.gravity)
@@ -261,8 +289,8 @@ class LandingLogic:
         truncated = (self.step_count >= self.episode_steps) & ~terminated
         cause[truncated & ~landed] = CAUSE["time_limit"]
 
-        # The rewards read the action as applied (with a base controller, its sum with the
-        # policy's): the same landing is rewarded the same, whichever part commanded it.
+        # The rewards read the joint action as applied (action_map: with a base controller,
+        # its part too): the same landing is rewarded the same, whichever part commanded it.
         a = self.applied_action(action)
         lim = t.limits
         ctx = StepContext(

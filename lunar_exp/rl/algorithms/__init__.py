@@ -9,6 +9,8 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
+from lunar_exp.sim.names import N_JOINTS
+
 
 class TrainingDiverged(FloatingPointError):
     """A non-finite loss or gradient: the update was not applied, the networks are as they were
@@ -45,7 +47,9 @@ def _ppo():
 ALGORITHMS = {"ppo": _ppo}
 
 
-def make_algorithm(algo_cfg, obs_size: int, device: torch.device) -> Algorithm:
+def make_algorithm(algo_cfg, obs_size: int, device: torch.device,
+                   action_size: int = N_JOINTS) -> Algorithm:
+    """action_size: lunar_exp.task.landing.action_size of the env it acts in."""
     if algo_cfg.name not in ALGORITHMS:
         raise ValueError(f"algo.name={algo_cfg.name!r}: allowed {sorted(ALGORITHMS)}")
-    return ALGORITHMS[algo_cfg.name]()(algo_cfg, obs_size, device)
+    return ALGORITHMS[algo_cfg.name]()(algo_cfg, obs_size, device, action_size)

@@ -12,6 +12,7 @@ from torchrl.objectives.value import GAE
 
 from lunar_exp.rl.algorithms import TrainingDiverged
 from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
+from lunar_exp.sim.names import N_JOINTS
 
 
 # algo.lr_schedule -> factor of algo.lr at a fraction of the run's frames
@@ -21,11 +22,11 @@ LR_SCHEDULES = {"constant": lambda f: 1.0, "linear": lambda f: max(0.0, 1.0 - f)
 class PPO:
     name = "ppo"
 
-    def __init__(self, algo_cfg, obs_size: int, device):
+    def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
         self.cfg = algo_cfg
         self.device = torch.device(device)
-        self.actor, self.critic, self.normalizer = build_actor_critic(algo_cfg, obs_size,
-                                                                      device=self.device)
+        self.actor, self.critic, self.normalizer = build_actor_critic(
+            algo_cfg, obs_size, action_size, device=self.device)
         a = algo_cfg
         self.loss_fn = ClipPPOLoss(self.actor, self.critic, clip_epsilon=a.clip_epsilon,
                                    entropy_bonus=a.entropy_coef > 0, entropy_coeff=a.entropy_coef,
