@@ -40,6 +40,7 @@ from lunar_exp import jsonio  # noqa: E402
 from lunar_exp.config import compose  # noqa: E402
 from lunar_exp.evaluate import evaluate  # noqa: E402
 from lunar_exp.report import baseline_rows  # noqa: E402
+from lunar_exp.task.metrics import MARGIN, peak_summary  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results"
@@ -47,7 +48,6 @@ RUNS = ROOT / "runs" / "headline"
 SCENARIOS = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}
 BASELINES = ("nominal", "impedance")
 MIN_SUCCESS = 0.95       # the issue's success target
-MARGIN = 0.25            # the learned median peak must be this far below both baselines'
 
 
 def run_dir(variant: str, seed: int) -> Path:
@@ -153,13 +153,7 @@ def score_all(overrides: dict, parallel: int) -> dict:
 
 
 def stats(result: dict, lim) -> dict:
-    eps = result["episodes"]
-    lin = np.array([e["peak_lin_acc"] for e in eps])
-    ang = np.array([e["peak_ang_acc"] for e in eps])
-    return {"success": float(np.mean([e["success"] for e in eps])),
-            "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang)),
-            "lin_within": float(np.mean(lin <= lim.lin_acc.limit)),
-            "ang_within": float(np.mean(ang <= lim.ang_acc.limit))}
+    return peak_summary(result["episodes"], lim)
 
 
 def checks(s: dict, baselines: dict) -> dict:

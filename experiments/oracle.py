@@ -55,6 +55,7 @@ from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.evaluate import policy_config
 from lunar_exp.rl.impedance import GAINS
+from lunar_exp.task.metrics import MARGIN, peak_summary
 
 CONTROLLER = ["policy=impedance", "scenario=random", "threads=1"]   # the tuned law's config
 SEARCH = {**BOUNDS, "stiffness_scale": (0.5, 4.0), "extension": (-0.10, 0.10)}
@@ -343,14 +344,7 @@ def main():
     lim = cfg.task.limits
     sets = {"oracle": [e["oracle"] for e in eps], **plain}      # name -> its episodes
     lin = {k: np.array([e["peak_lin_acc"] for e in v]) for k, v in sets.items()}
-    summary = {}
-    for k, v in sets.items():
-        ang = np.array([e["peak_ang_acc"] for e in v])
-        summary[k] = {"success": float(np.mean([e["success"] for e in v])),
-                      "median_peak_lin": float(np.median(lin[k])),
-                      "lin_within": float(np.mean(lin[k] <= lim.lin_acc.limit)),
-                      "median_peak_ang": float(np.median(ang)),
-                      "ang_within": float(np.mean(ang <= lim.ang_acc.limit))}
+    summary = {k: peak_summary(v, lim) for k, v in sets.items()}
     ratio = lin["oracle"] / lin["impedance"]
     ctrl = np.array([control[str(k)]["best"]["peak_lin_acc"] for k in range(n_c)])
     control_summary = {
@@ -372,7 +366,7 @@ def main():
                         "oracle_over_tuned": float(np.median(med["oracle"] / med["tuned"])),
                         "oracle_over_tuned_ci95": median_interval(med["oracle"] / med["tuned"]),
                         "share_at_least_25pct_below":
-                            float(np.mean(med["oracle"] / med["tuned"] <= 0.75))}
+                            float(np.mean(med["oracle"] / med["tuned"] <= 1 - MARGIN))}
     # What the oracle's choices follow: Spearman rank correlations, over the episodes, of its
     # per-episode gain (and, for the gains family, of each gain it chose) with the drawn
     # parameters; |rho| above ~1.96 / sqrt(n - 1) is p < 0.05 (0.35 at 32 episodes).
@@ -392,7 +386,7 @@ def main():
                            {"knots_s": KNOTS, "end_s": END, "offset_range_m": OFFSET_RANGE})},
               "summary": summary,
               "oracle_over_tuned": {"median": float(np.median(ratio)),
-                                    "share_at_least_25pct_below": float(np.mean(ratio <= 0.75))},
+                                    "share_at_least_25pct_below": float(np.mean(ratio <= 1 - MARGIN))},
               "control": control_summary, "neighbourhoods": hood_summary, "episodes": eps,
               "control_episodes": [control[str(k)] for k in range(n_c)],
               "neighbourhood_episodes": [hoods[str(k)] for k in range(n)] if args.neighbours else [],
@@ -407,7 +401,7 @@ def main():
         md.append(f"| {k} | {s['success']:.2f} | {s['median_peak_lin']:.2f} | {s['lin_within']:.2f} "
                   f"| {s['median_peak_ang']:.2f} | {s['ang_within']:.2f} |")
     md.append(f"\nOracle / tuned peak per episode: median {np.median(ratio):.2f}; "
-              f"{np.mean(ratio <= 0.75):.2f} of episodes at least 25 % below the tuned law.")
+              f"{np.mean(ratio <= 1 - MARGIN):.2f} of episodes at least 25 % below the tuned law.")
     if n_c:
         md.append(f"\nControl (first {n_c} episodes, the same budget of candidates within "
                   f"{args.control_sigma} of the tuned point in the unit cube): best / tuned median "

@@ -9,7 +9,7 @@ import pytest
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
 from lunar_exp.task import terminations as T
-from lunar_exp.task.metrics import EpisodeMetrics, READS, summarize
+from lunar_exp.task.metrics import EpisodeMetrics, READS, peak_summary, summarize
 from lunar_exp.task.signals import SensorLayout
 
 LIM = T.Limits(lin_abort=10.2, ang_abort=30.0, tilt=np.radians(20.0), divergence_velocity=100.0)
@@ -155,6 +155,16 @@ def test_episode_metrics_accumulate_across_calls_and_reset_per_env():
     assert [(i, e["length"]) for i, e in eps] == [(0, 1), (1, 4)]
     s = summarize([e for _, e in eps])
     assert s["episodes"] == 2 and s["cause/time_limit"] == 1.0 and s["success_rate"] == 0.0
+
+
+def test_the_peak_summary_reads_the_targets(cfg):
+    """Median peaks and the shares within the limits (at the limit counts as within)."""
+    lim = cfg.task.limits.lin_acc.limit, cfg.task.limits.ang_acc.limit
+    eps = [{"success": ok, "peak_lin_acc": lin, "peak_ang_acc": ang} for ok, lin, ang in
+           ((True, lim[0], 1.0), (True, 1.0, lim[1] + 1), (False, 5.0, 3.0), (True, 3.0, 2.0))]
+    s = peak_summary(eps, cfg.task.limits)
+    assert s == {"success": 0.75, "median_peak_lin": (lim[0] + 3.0) / 2, "median_peak_ang": 2.5,
+                 "lin_within": 0.5, "ang_within": 0.75}
 
 
 def test_sensor_layout_from_the_table_is_the_compiled_one(cfg):

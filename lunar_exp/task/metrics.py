@@ -89,6 +89,21 @@ class EpisodeMetrics:
         return finished
 
 
+# The issue's target (issue 14): a learned median episode peak this far below a baseline's.
+MARGIN = 0.25
+
+
+def peak_summary(episodes: list[dict], limits) -> dict:
+    """What the targets read of a set of episodes: success rate, median episode peaks and the
+    share within the limits (`limits`: task.limits)."""
+    lin = np.array([e["peak_lin_acc"] for e in episodes])
+    ang = np.array([e["peak_ang_acc"] for e in episodes])
+    return {"success": float(np.mean([e["success"] for e in episodes])),
+            "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang)),
+            "lin_within": float(np.mean(lin <= limits.lin_acc.limit)),
+            "ang_within": float(np.mean(ang <= limits.ang_acc.limit))}
+
+
 def summarize(episodes: list[dict]) -> dict:
     """Means of the numeric metrics, success rate and the share of each termination cause."""
     if not episodes:
