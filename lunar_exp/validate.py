@@ -394,9 +394,11 @@ def validate(cfg, config_name: str | None = None) -> None:
                                for h in a.hidden):
             raise ConfigError(f"algo.hidden={list(a.hidden)}: must be a non-empty list of layer "
                               f"sizes in [1, {MAX_HIDDEN}]")
-        from lunar_exp.rl.models import ACTIVATIONS
+        from lunar_exp.rl.models import ACTIVATIONS, CRITIC_INPUTS
         if a.activation not in ACTIVATIONS:
             raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
+        if a.get("critic_inputs", "observation") not in CRITIC_INPUTS:
+            raise ConfigError(f"algo.critic_inputs={a.critic_inputs!r}: allowed {list(CRITIC_INPUTS)}")
         if not cfg.get("resume") and a.total_frames < 2 * a.frames_per_batch:
             raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
                               f"(2 x algo.frames_per_batch={a.frames_per_batch}); the first batch "

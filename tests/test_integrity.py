@@ -24,7 +24,7 @@ SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total
 BAD_TRAIN = [
     (["seed=-1"], "seed"), (["seed=4294967296"], "seed"), (["seed=1.5"], "seed"),
     (["seed=abc"], "seed"), (["threads=0"], "threads"), (["device=banana"], "device"),
-    (["algo.activation=swish"], "algo.activation"), (["algo.hidden=[0]"], "algo.hidden"),
+    (["algo.activation=swish"], "algo.activation"), (["algo.critic_inputs=oracle"], "algo.critic_inputs"), (["algo.hidden=[0]"], "algo.hidden"),
     (["algo.hidden=[]"], "algo.hidden"), (["algo.lr=-1"], "algo.lr"), (["algo.lr=nan"], "algo.lr"),
     (["algo.gamma=1.5"], "algo.gamma"), (["algo.epochs=0"], "algo.epochs"),
     (["algo.num_envs=0"], "algo.num_envs"), (["algo.num_envs=100000"], "algo.num_envs"),

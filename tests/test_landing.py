@@ -22,7 +22,7 @@ def logic_at_start(cfg):
     task = env.task
     logic = LandingLogic(cfg, task.compiled.layout, batch=1)
     sd0 = np.array(env.physics.data.sensordata)
-    logic.reset(np.array([0]), sd0[None], task.episode.tilt[None], task.episode.rocks[None])
+    logic.reset(np.array([0]), sd0[None], [task.episode])
     return logic, task.compiled.layout, np.tile(sd0, (10, 1))[None]
 
 

@@ -163,3 +163,58 @@ def test_smoke_preset_leaves_checkpoint_metrics_and_offline_wandb(tmp_path):
     rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
     assert rows[-1]["frames"] == 2048 and "eval/success_rate" in rows[-1]
     assert list((tmp_path / "wandb").glob("offline-run-*"))
+
+
+def test_the_critic_state_is_the_task_s_and_the_episode_s():
+    """CRITIC_STATE after a reset: nothing landed or touched, time zero, the drawn episode's
+    parameters; after steps, the time fraction counts them (the policy's observation is
+    unchanged by it)."""
+    import numpy as np
+
+    from lunar_exp.envs.factory import make_env
+    from lunar_exp.task.landing import CRITIC_EPISODE, CRITIC_STATE, episode_parameters
+
+    cfg = compose(SMOKE)
+    env = make_env(cfg, 3, seed=0)
+    try:
+        td = env.reset()
+        state = td["critic_state"].numpy()
+        assert state.shape == (3, len(CRITIC_STATE))
+        task = state[:, :len(CRITIC_STATE) - len(CRITIC_EPISODE)]
+        assert (task == 0).all()
+        np.testing.assert_allclose(state[:, -len(CRITIC_EPISODE):],
+                                   episode_parameters(env.episodes), rtol=1e-6)
+        assert len(set(state[:, CRITIC_STATE.index("total_mass")])) == 3   # each env's own
+        for _ in range(5):
+            r = env.advance(np.zeros((3, 12)))
+        now = env.critic_state()
+        np.testing.assert_allclose(now[:, CRITIC_STATE.index("time_fraction")],
+                                   5 / cfg.env.episode_steps)
+        assert r.obs.shape[-1] == O.SIZE
+    finally:
+        env.close()
+
+
+def test_a_privileged_critic_reads_the_critic_state_and_trains(tmp_path):
+    """algo.critic_inputs=privileged: the value changes with the critic state alone, the run
+    trains and updates that input's own normalizer; the actor (and so the exported policy)
+    never reads it."""
+    cfg = compose([*SMOKE, "algo.critic_inputs=privileged"])
+    actor, critic, _ = build_actor_critic(cfg.algo, obs_size())
+    assert "critic_state" not in actor.in_keys
+    from tensordict import TensorDict
+
+    from lunar_exp.task.landing import CRITIC_STATE
+
+    td = TensorDict({"observation": torch.zeros(2, O.SIZE),
+                     "critic_state": torch.tensor([[0.0] * len(CRITIC_STATE),
+                                                   [1.0] * len(CRITIC_STATE)])}, batch_size=[2])
+    v = critic(td)["state_value"]
+    assert v[0] != v[1]
+    summary = run(cfg, tmp_path, progress=False)
+    assert summary["frames"] == 1024
+    ck = ckpt_io.load(tmp_path / "checkpoints" / "final.pt", cfg)
+    counts = [v for k, v in ck["state"]["critic"].items() if k.endswith("privileged.count")]
+    assert counts and counts[0].item() == 1024
+    with pytest.raises(ValueError, match="algo.critic_inputs"):
+        build_actor_critic(compose([*SMOKE, "algo.critic_inputs=oracle"]).algo, obs_size())

@@ -19,6 +19,9 @@ lr: 1.0e-4                  # not in the paper: chosen by the lr study (docs/for
 lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
 total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps, ~10-15 min on 2 CPU
                             # cores (issue 14's budget: a seed in <= 30 min, evaluations included)
+critic_inputs: observation  # observation: the critic sees what the actor sees | privileged: also
+                            # the task's state and the episode's parameters (task/landing
+                            # CRITIC_STATE; asymmetric actor-critic, docs/formulation.md)
 init_std: 0.1               # initial action std: small, so exploring stays near the nominal landing
 reward_scale: 0.01          # PPO learns from reward x this (returns of order 1); logs are unscaled
 normalize_advantage: true

@@ -72,6 +72,9 @@ class BatchedLandingEnv(LandingEnvBase):
         r = self.advance(tensordict["action"].detach().cpu().numpy())
         return self._pack(r.obs, r.terms, r.info, r.reward, r.terminated, r.truncated)
 
+    def critic_state(self) -> np.ndarray:
+        return self.logic.critic_state()
+
     # ---- numpy core (the TorchRL methods above and lunar_exp.rl.collect use it) ----------
     def _reset_rows(self, rows: np.ndarray) -> np.ndarray:
         d = self._scratch
@@ -84,9 +87,7 @@ class BatchedLandingEnv(LandingEnvBase):
             sens[k] = d.sensordata
             self.ctrl[i, 0] = d.ctrl
             self.episodes[i] = ep
-        eps = [self.episodes[i] for i in rows]
-        return self.logic.reset(rows, sens, np.stack([e.tilt for e in eps]),
-                                np.stack([e.rocks for e in eps]))
+        return self.logic.reset(rows, sens, [self.episodes[i] for i in rows])
 
     def advance(self, action: np.ndarray) -> StepResult:
         """One control step of every env: action (N, 12) in [-1, 1] -> the MDP's StepResult.

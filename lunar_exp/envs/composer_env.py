@@ -70,8 +70,7 @@ class LandingTask(composer.Task):
         self.episode = E.start_episode(physics.model.ptr, physics.data.ptr, c.index,
                                        c.calibration, self._rand, self._env_cfg,
                                        self._robot_cfg, random_state)
-        self.logic.reset(np.array([0]), np.array(physics.data.sensordata)[None],
-                         self.episode.tilt[None], self.episode.rocks[None])
+        self.logic.reset(np.array([0]), np.array(physics.data.sensordata)[None], [self.episode])
         self._version += 1
         self.result = None
 

@@ -22,7 +22,7 @@ from torchrl.envs import EnvBase
 
 from lunar_exp import seeding
 from lunar_exp.task import observations as O
-from lunar_exp.task.landing import DIAGNOSTICS, action_size
+from lunar_exp.task.landing import CRITIC_STATE, DIAGNOSTICS, action_size
 
 DIAGNOSTIC_NAMES = tuple(DIAGNOSTICS)
 
@@ -56,6 +56,8 @@ class LandingEnvBase(EnvBase):
         obs["observation"] = Unbounded(shape=(*b, O.SIZE), dtype=torch.float32)
         obs["reward_terms"] = Unbounded(shape=(*b, len(term_names)), dtype=torch.float32)
         obs["diagnostics"] = Unbounded(shape=(*b, len(DIAGNOSTIC_NAMES)), dtype=torch.float32)
+        # the critic's extra inputs (task/landing.CRITIC_STATE), never the policy's
+        obs["critic_state"] = Unbounded(shape=(*b, len(CRITIC_STATE)), dtype=torch.float32)
         self.observation_spec = Composite(obs, shape=b)
         self.action_spec = Bounded(-1.0, 1.0, shape=(*b, action_size(self.cfg)), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
@@ -91,6 +93,7 @@ class LandingEnvBase(EnvBase):
             if terms is not None else torch.zeros(n, len(self.reward_term_names))
         out["diagnostics"] = torch.as_tensor(diagnostics_array(info)) if info is not None \
             else torch.zeros(n, len(DIAGNOSTIC_NAMES))
+        out["critic_state"] = torch.as_tensor(self.critic_state())
         if reward is None:          # a reset
             term, trunc = (torch.zeros(n, 1, dtype=torch.bool) for _ in range(2))
         else:
@@ -99,6 +102,11 @@ class LandingEnvBase(EnvBase):
             trunc = torch.as_tensor(truncated)[:, None]
         out.update(done=term | trunc, terminated=term, truncated=trunc)
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def critic_state(self) -> np.ndarray:
+        """(N, len(CRITIC_STATE)) float32: the task state and episode parameters of every env
+        now (task/landing.LandingLogic.critic_state)."""
+        raise NotImplementedError
 
     @staticmethod
     def _reset_rows_of(tensordict, n) -> np.ndarray:
@@ -147,6 +155,9 @@ class ComposerLandingEnv(LandingEnvBase):
         # composer draws every episode from its environment's random_state object.
         for env, rng in zip(self._envs, self.rngs):
             env.random_state.set_state(rng.get_state())
+
+    def critic_state(self) -> np.ndarray:
+        return np.concatenate([t.logic.critic_state() for t in self.tasks])
 
     def _flat(self, ts) -> np.ndarray:
         return np.concatenate([np.asarray(ts.observation[k], np.float32).reshape(-1)

@@ -18,6 +18,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from lunar_exp.envs.batched import BatchedLandingEnv
 from lunar_exp.envs.torchrl_env import DIAGNOSTIC_NAMES, diagnostics_array, terms_array
 from lunar_exp.task import observations as O
+from lunar_exp.task.landing import CRITIC_STATE
 
 _INPUTS = ("observation", *O.LAYOUT)
 
@@ -69,25 +70,27 @@ class BatchedCollector:
 
         nxt = dict(observation=f(O.SIZE), reward=f(1), terminated=f(1, dtype=bool),
                    truncated=f(1, dtype=bool), reward_terms=f(len(self.term_names)),
-                   diagnostics=f(len(DIAGNOSTIC_NAMES)))
-        return f(O.SIZE), nxt
+                   diagnostics=f(len(DIAGNOSTIC_NAMES)), critic_state=f(len(CRITIC_STATE)))
+        return f(O.SIZE), f(len(CRITIC_STATE)), nxt
 
     def rollout(self, steps: int, until_all_done: bool = False) -> TensorDict:
         """The next `steps` steps of every env, [N, steps]; with until_all_done, it stops early
         at the step by which every env has finished at least one episode."""
         if self._obs is None:
             self._obs = self.env.reset_all()
+            self._critic = self.env.critic_state()
         with torch.no_grad(), set_exploration_type(self.exploration_type):
             return self._rollout(steps, until_all_done)
 
     def _rollout(self, T: int, until_all_done: bool) -> TensorDict:
         env, N = self.env, self.N
-        obs_buf, nxt = self._buffers(T)
+        obs_buf, critic_buf, nxt = self._buffers(T)
         finished = np.zeros(N, dtype=bool)
         outs, traj = None, np.empty((N, T), dtype=np.int64)
         module = self.policy.module
         for t in range(T):
             obs_buf[:, t] = self._obs
+            critic_buf[:, t] = self._critic
             flat = torch.from_numpy(self._obs)
             named = {"observation": flat, **O.split(flat)}
             result = module(*(named[k] for k in self.in_keys))
@@ -105,8 +108,10 @@ class BatchedCollector:
             nxt["truncated"][:, t, 0] = r.truncated
             nxt["reward_terms"][:, t] = terms_array(r.terms, self.term_names)
             nxt["diagnostics"][:, t] = diagnostics_array(r.info)
+            nxt["critic_state"][:, t] = env.critic_state()
             done = np.flatnonzero(r.terminated | r.truncated)
             self._obs = env.reset_rows(done)
+            self._critic = env.critic_state()
             if len(done):                      # numbered as the Collector numbers them
                 start = int(self._traj.max()) + 1
                 self._traj[done] = np.arange(start, start + len(done))
@@ -116,6 +121,7 @@ class BatchedCollector:
                 break
         if T < obs_buf.shape[1]:
             obs_buf, outs = obs_buf[:, :T], {k: v[:, :T] for k, v in outs.items()}
+            critic_buf = critic_buf[:, :T]
             nxt = {k: v[:, :T] for k, v in nxt.items()}
             traj = traj[:, :T]
         tensors = {k: torch.from_numpy(v) for k, v in nxt.items()}
@@ -124,6 +130,7 @@ class BatchedCollector:
         root_obs = torch.from_numpy(obs_buf)
         false = torch.zeros(N, T, 1, dtype=torch.bool)
         root = {"observation": root_obs, **O.split(root_obs), **outs,
+                "critic_state": torch.from_numpy(critic_buf),
                 "done": false, "terminated": false.clone(), "truncated": false.clone(),
                 "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}
         return TensorDict(root, batch_size=[N, T])

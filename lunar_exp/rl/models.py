@@ -85,6 +85,21 @@ class ObsEncoder(nn.Module):
         return self.normalizer(obs)
 
 
+class CriticEncoder(nn.Module):
+    """algo.critic_inputs=privileged: the normalized observation and, beside it, the normalized
+    critic state (task/landing.CRITIC_STATE: the task's state and the episode's parameters)."""
+
+    def __init__(self, normalizer: ObsNormalizer, privileged: ObsNormalizer):
+        super().__init__()
+        self.normalizer, self.privileged = normalizer, privileged
+
+    def forward(self, obs: torch.Tensor, critic_state: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.normalizer(obs), self.privileged(critic_state)], -1)
+
+
+CRITIC_INPUTS = ("observation", "privileged")
+
+
 class Linear(nn.Linear):
     """nn.Linear that may compute in a lower precision, `compute_dtype` (set by
     `set_matmul_dtype` from algo.matmul_dtype): input, weight and bias are rounded to it, the
@@ -151,7 +166,9 @@ def native_bf16() -> bool:
 def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"):
     """-> (actor, critic, normalizer) on `device`. The actor is a bounded TanhNormal policy
     whose mode at initialization is ~0: the untrained policy is the nominal posture. The
-    hidden layers compute in algo.matmul_dtype (configs from before it existed: float32)."""
+    critic reads the observation, or with algo.critic_inputs=privileged also the env's
+    "critic_state" (its own normalizer: `critic.privileged_normalizer`). The hidden layers
+    compute in algo.matmul_dtype (configs from before it existed: float32)."""
     norm = ObsNormalizer(n_obs)
     act = ACTIVATIONS[algo_cfg.activation]
     encode = TensorDictModule(ObsEncoder(norm), in_keys=[OBS_KEY], out_keys=["obs_vec"])
@@ -169,9 +186,24 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
         TensorDictSequential(encode, loc_scale), in_keys=["loc", "scale"], out_keys=["action"],
         distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
         return_log_prob=True)
-    value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
-                    activation_class=act, layer_class=Linear)
-    critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
+    inputs = algo_cfg.get("critic_inputs", "observation")
+    if inputs not in CRITIC_INPUTS:
+        raise ValueError(f"algo.critic_inputs={inputs!r}: allowed {list(CRITIC_INPUTS)}")
+    privileged = None
+    if inputs == "privileged":
+        from lunar_exp.task.landing import CRITIC_STATE
+
+        privileged = ObsNormalizer(len(CRITIC_STATE))
+        critic_encode = TensorDictModule(CriticEncoder(norm, privileged),
+                                         in_keys=[OBS_KEY, "critic_state"], out_keys=["critic_vec"])
+        value_net = MLP(in_features=n_obs + len(CRITIC_STATE), out_features=1,
+                        num_cells=list(algo_cfg.hidden), activation_class=act, layer_class=Linear)
+        critic = TensorDictSequential(critic_encode, ValueOperator(value_net, in_keys=["critic_vec"]))
+    else:
+        value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
+                        activation_class=act, layer_class=Linear)
+        critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
+    critic.privileged_normalizer = privileged
     actor, critic = actor.to(device), critic.to(device)
     dtype = resolve_matmul_dtype(algo_cfg.get("matmul_dtype", "float32"), device)
     set_matmul_dtype(actor, dtype)

@@ -24,6 +24,23 @@ from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failu
 
 PHASES = ("contact_preparation", "energy_dissipation", "stabilization")
 
+# What the critic may see beyond the policy's observation (algo.critic_inputs=privileged;
+# asymmetric actor-critic, Pinto et al. 2018): the task's own state that decides the return
+# to come (the success bonus paid already, how far the stability window has held, the time
+# left before truncation, touchdown), and the episode's drawn parameters no observation shows
+# before the feet carry load (sim/episode.Episode). Never the policy's input.
+CRITIC_TASK_STATE = ("landed", "window_progress", "time_fraction", "touched")
+CRITIC_EPISODE = ("total_mass", "inertia_scale", "com_offset_x", "com_offset_y", "slope",
+                  "protrusion_count", "friction_angle", "stiffness_modulus")
+CRITIC_STATE = CRITIC_TASK_STATE + CRITIC_EPISODE
+
+
+def episode_parameters(episodes) -> np.ndarray:
+    """sim/episode.Episode objects -> their CRITIC_EPISODE values (len, 8)."""
+    return np.array([[e.total_mass, e.inertia_scale, e.com_offset[0], e.com_offset[1], e.slope,
+                      e.protrusion_count, e.friction_angle, e.stiffness_modulus]
+                     for e in episodes], dtype=np.float64)
+
 # Per-step diagnostics every stepper reports beside the observations (name -> dtype kind).
 DIAGNOSTICS = {
     "step_lin_acc": "float", "step_ang_acc": "float", "peak_lin_acc": "float",
@@ -137,6 +154,7 @@ class LandingLogic:
         k = cfg.env.protrusions.max_count
         self.tilt = np.tile(np.eye(3), (batch, 1, 1))
         self.rocks = np.zeros((batch, k, 4))
+        self.episode_params = np.zeros((batch, len(CRITIC_EPISODE)))
         self.action_map = action_map(cfg)
         self.action_size = action_size(cfg)
         self._alloc()
@@ -187,23 +205,31 @@ class LandingLogic:
             q = 0.5 * (lo + hi) + 0.5 * (hi - lo) * a
         return np.clip(q, self.q_range[:, 0], self.q_range[:, 1])
 
-    def reset(self, rows: np.ndarray, sensordata: np.ndarray, tilt: np.ndarray,
-              rocks: np.ndarray) -> np.ndarray:
-        """Start episodes in `rows` (int indices); sensordata (len(rows), nsensordata) of the
-        initial state. Returns the observations of those rows."""
+    def reset(self, rows: np.ndarray, sensordata: np.ndarray, episodes) -> np.ndarray:
+        """Start episodes in `rows` (int indices): `episodes` their sim/episode.Episode draws,
+        sensordata (len(rows), nsensordata) of the initial state. Returns the observations of
+        those rows."""
         for name in ("step_count", "peak_lin", "peak_ang", "stable_steps", "td_speed",
                      "td_clearance", "max_stroke", "phase"):
             getattr(self, name)[rows] = 0
         self.prev_action[rows] = 0.0
         self.touched[rows] = False
         self.landed[rows] = False
-        self.tilt[rows] = tilt
-        self.rocks[rows] = rocks
+        self.tilt[rows] = np.stack([e.tilt for e in episodes])
+        self.rocks[rows] = np.stack([e.rocks for e in episodes])
+        self.episode_params[rows] = episode_parameters(episodes)
         sig = extract(self.layout, sensordata[:, None], self.gravity)
         self.step_force[rows] = sig.foot_force[:, 0]
         geo = self._geometry(sig, rows)
         self.min_clearance[rows] = geo.clearance
         return self._observe(sig, geo, rows)
+
+    def critic_state(self) -> np.ndarray:
+        """CRITIC_STATE of every env now (B, 12) float32: after a step, the state its
+        observation shows; after a reset, the new episode's."""
+        task = np.stack([self.landed, np.minimum(self.stable_steps / self.window_steps, 1.0),
+                         self.step_count / self.episode_steps, self.touched], -1)
+        return np.concatenate([task, self.episode_params], -1).astype(np.float32)
 
     def observe_now(self, rows, sensordata: np.ndarray) -> np.ndarray:
         """Observations of `rows` from a reading of the current state (len(rows), nsensordata),

@@ -69,6 +69,8 @@ class PPO:
         # Normalizer statistics advance after the update: the update saw the same
         # normalization the batch was collected with.
         self.normalizer.update(data[OBS_KEY])
+        if self.critic.privileged_normalizer is not None:
+            self.critic.privileged_normalizer.update(data["critic_state"])
         return stats
 
     def _ppo_update(self, data: TensorDict) -> dict:
