@@ -46,6 +46,7 @@ class BatchedCollector:
             raise ValueError(f"policy in_keys {unknown} are not observations of the env")
         self.term_names = list(env.reward_term_names)
         self._obs = None                  # observations of the next step; None: reset first
+        self._critic = None               # their critic state (task/landing.CRITIC_STATE)
         self._traj = np.arange(n)
 
     def update_policy_weights_(self):
