@@ -19,9 +19,10 @@ lr: 1.0e-4                  # not in the paper: chosen by the lr study (docs/for
 lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
 total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps, ~10-15 min on 2 CPU
                             # cores (issue 14's budget: a seed in <= 30 min, evaluations included)
-critic_inputs: observation  # observation: the critic sees what the actor sees | privileged: also
-                            # the task's state and the episode's parameters (task/landing
-                            # CRITIC_STATE; asymmetric actor-critic, docs/formulation.md)
+critic_inputs: privileged   # privileged (ours, by evidence: docs/formulation.md "Critic inputs"):
+                            # the critic also reads the task's state and the episode's parameters
+                            # (task/landing CRITIC_STATE; asymmetric actor-critic); the actor never
+                            # does | observation: the critic sees what the actor sees
 init_std: 0.1               # initial action std: small, so exploring stays near the nominal landing
 reward_scale: 0.01          # PPO learns from reward x this (returns of order 1); logs are unscaled
 normalize_advantage: true
