@@ -152,10 +152,6 @@ def score_all(overrides: dict, parallel: int) -> dict:
                 for sc in SCENARIOS} for n, over in overrides.items()}
 
 
-def stats(result: dict, lim) -> dict:
-    return peak_summary(result["episodes"], lim)
-
-
 def checks(s: dict, baselines: dict) -> dict:
     """The issue's must-shows for one seed on one scenario."""
     ref = min(b["median_peak_lin"] for b in baselines.values())
@@ -239,10 +235,11 @@ def main():
     evals = score_all(overrides, args.parallel)
     result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:
-        base = {b: stats(evals[b][scenario], lim) for b in BASELINES}
+        base = {b: peak_summary(evals[b][scenario]["episodes"], lim) for b in BASELINES}
         result["baselines"][scenario] = base
         for variant, seeds_dirs in runs.items():
-            per_seed = {s: stats(evals[f"{variant}_s{s}"][scenario], lim) for s in seeds_dirs}
+            per_seed = {s: peak_summary(evals[f"{variant}_s{s}"][scenario]["episodes"], lim)
+                        for s in seeds_dirs}
             result["learned"].setdefault(variant, {})[scenario] = {
                 s: {**v, "checks": checks(v, base)} for s, v in per_seed.items()}
     for variant, seeds_dirs in runs.items():

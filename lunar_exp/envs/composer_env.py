@@ -14,7 +14,6 @@ from dm_env import specs
 from lunar_exp import seeding
 from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
-from lunar_exp.sim import names as N
 from lunar_exp.sim.model import build_arena, describe
 from lunar_exp.task import observations as O
 from lunar_exp.task.landing import LandingLogic, action_size

@@ -189,20 +189,17 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
     inputs = algo_cfg.get("critic_inputs", "observation")
     if inputs not in CRITIC_INPUTS:
         raise ValueError(f"algo.critic_inputs={inputs!r}: allowed {list(CRITIC_INPUTS)}")
-    privileged = None
+    privileged, critic_encode, critic_key, n_critic = None, encode, "obs_vec", n_obs
     if inputs == "privileged":
         from lunar_exp.task.landing import CRITIC_STATE
 
         privileged = ObsNormalizer(len(CRITIC_STATE))
+        critic_key, n_critic = "critic_vec", n_obs + len(CRITIC_STATE)
         critic_encode = TensorDictModule(CriticEncoder(norm, privileged),
-                                         in_keys=[OBS_KEY, "critic_state"], out_keys=["critic_vec"])
-        value_net = MLP(in_features=n_obs + len(CRITIC_STATE), out_features=1,
-                        num_cells=list(algo_cfg.hidden), activation_class=act, layer_class=Linear)
-        critic = TensorDictSequential(critic_encode, ValueOperator(value_net, in_keys=["critic_vec"]))
-    else:
-        value_net = MLP(in_features=n_obs, out_features=1, num_cells=list(algo_cfg.hidden),
-                        activation_class=act, layer_class=Linear)
-        critic = TensorDictSequential(encode, ValueOperator(value_net, in_keys=["obs_vec"]))
+                                         in_keys=[OBS_KEY, "critic_state"], out_keys=[critic_key])
+    value_net = MLP(in_features=n_critic, out_features=1, num_cells=list(algo_cfg.hidden),
+                    activation_class=act, layer_class=Linear)
+    critic = TensorDictSequential(critic_encode, ValueOperator(value_net, in_keys=[critic_key]))
     critic.privileged_normalizer = privileged
     actor, critic = actor.to(device), critic.to(device)
     dtype = resolve_matmul_dtype(algo_cfg.get("matmul_dtype", "float32"), device)
