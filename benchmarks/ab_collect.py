@@ -6,7 +6,7 @@ Python whose site-packages lack the editable install) to compare code on this dr
     for i in 1 2 3 4; do for t in /work/before /work/main; do
       PYTHONPATH=$t python benchmarks/ab_collect.py $t 16 2; done; done
 """
-import json, sys, time
+import json, sys
 tree, n, rounds = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 sys.path.insert(0, tree + "/benchmarks")
 import torch

@@ -19,8 +19,8 @@ threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
 train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
 eval:
-  every: 25                   # iterations between evaluations (0: only at the end); 64
-  episodes: 64                # episodes, every 25 iterations: what experiments/checkpoint_selection.py
+  every: 2                    # iterations between evaluations (0: only at the end): every 65 k frames
+  episodes: 64                # episodes per evaluation: what experiments/checkpoint_selection.py
                               # measured best.pt by (docs/formulation.md "Checkpoint selection")
   video_every: 10             # evaluations between videos of its episode 0 (0: none), into the
                               # run dir's videos/ and wandb; one costs about 30 s for a whole
@@ -31,7 +31,7 @@ eval:
                               # validation episodes, the ones baselines are tuned on, never the
                               # ones lunar_exp.evaluate scores | eval: those (runs before it)
 checkpoint:
-  every: 25                   # iterations between periodic checkpoints
+  every: 2                    # iterations between periodic checkpoints
 wandb:
   mode: offline               # offline | online | disabled
   project: lunar_exp

@@ -1,8 +1,6 @@
 """The public API as a TorchRL or dm_control user meets it: conformance suites, specs on both
 backends, seeds, observables that read physics, and an env that outlives its collector."""
-import functools
 
-import numpy as np
 import pytest
 import torch
 from absl.testing import absltest

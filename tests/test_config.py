@@ -47,7 +47,7 @@ def test_cfg_job_prints_every_paper_table():
     assert (a["hidden"], a["frames_per_batch"], a["minibatch_size"], a["epochs"], a["gamma"],
             a["gae_lambda"], a["clip_epsilon"], a["target_kl"], a["entropy_coef"],
             a["value_coef"], a["max_grad_norm"], a["num_envs"]) == \
-        ([512, 512], 2048, 2048, 5, 0.99, 0.95, 0.2, 0.12, 0.0, 0.5, 0.5, 16)
+        ([512, 512], 2048 * 16, 2048, 5, 0.99, 0.95, 0.2, 0.12, 0.0, 0.5, 0.5, 16)  # 2048 per env
 
 
 def test_default_config_is_valid():
@@ -85,7 +85,7 @@ BAD = [
     ("task.observation.frame=body", "task.observation.frame"),
     ("task.action.base=pid", "task.action.base"),
     ("reward.terms.lin_acc_barrier.params.span=stroke", "reward.terms.lin_acc_barrier.params.span"),
-    ("algo.minibatch_size=4096", "algo.minibatch_size"),
+    ("algo.minibatch_size=65536", "algo.minibatch_size"),
     ("algo.gamma=1.5", "algo.gamma"),
     ("algo.num_envs=0", "algo.num_envs"),
     ("algo.collector=fast", "algo.collector"),

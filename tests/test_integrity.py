@@ -29,7 +29,7 @@ BAD_TRAIN = [
     (["algo.gamma=1.5"], "algo.gamma"), (["algo.epochs=0"], "algo.epochs"),
     (["algo.num_envs=0"], "algo.num_envs"), (["algo.num_envs=100000"], "algo.num_envs"),
     (["algo.frames_per_batch=100"], "algo.frames_per_batch"),
-    (["algo.minibatch_size=4096"], "algo.minibatch_size"),
+    (["algo.minibatch_size=65536"], "algo.minibatch_size"),
     (["algo.total_frames=100"], "algo.total_frames"), (["algo.collector=fast"], "algo.collector"),
     (["algo.matmul_dtype=fp8"], "algo.matmul_dtype"), (["algo.name=sac"], "algo.name"),
     (["robot.body.size=[1,2]"], "robot.body.size"), (["robot.body.size=[1,2,-3]"], "robot.body.size"),

@@ -4,8 +4,10 @@ name: ppo
 hidden: [512, 512]          # actor and critic MLP layers
 activation: elu
 num_envs: 16                # parallel envs
-frames_per_batch: 2048      # rollout length (all envs together)
-minibatch_size: 2048        # batch size
+frames_per_batch: 32768     # the table's rollout length 2048 per env x its 16 envs: the table lists
+                            # Stable-Baselines3's PPO arguments, whose n_steps counts steps per env
+                            # (docs/formulation.md "Rollout length"; 2048 in all before)
+minibatch_size: 2048        # batch size (16 minibatches per epoch)
 epochs: 5                   # epochs per update
 gamma: 0.99
 gae_lambda: 0.95
@@ -14,11 +16,12 @@ target_kl: 0.12             # the epoch loop stops once approx KL exceeds it
 entropy_coef: 0.0
 value_coef: 0.5
 max_grad_norm: 0.5
-lr: 1.0e-4                  # not in the paper: chosen by the lr study (docs/formulation.md
-                            # "Learning rate"): 3e-4 made the residual worse than its base
+lr: 3.0e-4                  # not in the paper: SB3's default, whose other defaults the table keeps;
+                            # measured against 1e-4 (docs/formulation.md "Rollout length")
 lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
-total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps, ~10-15 min on 2 CPU
-                            # cores (issue 14's budget: a seed in <= 30 min, evaluations included)
+total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps (19 updates), 22-24 min
+                            # on 2 CPU cores beside other jobs (issue 14's budget: a seed in <= 30 min,
+                            # evaluations included)
 critic_inputs: privileged   # privileged (ours, by evidence: docs/formulation.md "Critic inputs"):
                             # the critic also reads the task's state and the episode's parameters
                             # (task/landing CRITIC_STATE; asymmetric actor-critic); the actor never

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from lunar_exp.sim import names as N
 from lunar_exp.sim import robot_params as R
 from lunar_exp.sim.surface import (BURIED_DEPTH, soil_friction, soil_stiffness, terrain_height,
                                    tilt_matrix)
