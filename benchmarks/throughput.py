@@ -7,9 +7,10 @@
               module (sampling_policy), 1 torch thread while collecting (algo.collect_threads)
   batched     BatchedCollector over the batched env (N = 16 and 64): the training default,
               same batches as the Collector (tests/test_collect.py)
-  ppo         end-to-end PPO with the paper's settings (16 envs, 2048 frames, minibatch 2048,
-              5 epochs, [512, 512]) and the default evaluation cadence (16 episodes every 50
-              iterations); variants without evaluation: torchrl's Collector, 64 envs
+  ppo         end-to-end PPO with the paper's settings (16 envs x 2048 steps = 32,768 frames per
+              update, minibatch 2048, 5 epochs, [512, 512]) and the default evaluation cadence
+              (conf/config.yaml eval), 4 updates; variants without evaluation: torchrl's
+              Collector, 64 envs (--quick: 128 steps per env, no evaluation)
   rss         peak resident memory of a process collecting with N = 16 and 256 envs, and the
               same minus a process that imported the same modules (what the envs add)
 
@@ -38,6 +39,7 @@ import numpy as np
 import torch
 
 from lunar_exp.config import compose
+from lunar_exp.rl.algorithms import frames_per_batch
 
 
 def floor_fps(cfg, n_envs: int, nthread: int, steps: int) -> float:
@@ -97,7 +99,8 @@ def ppo_fps(iterations: int, *overrides) -> tuple[float, float]:
     from lunar_exp.rl.runner import train
 
     c = compose(["wandb.mode=disabled", "checkpoint.every=0", *overrides])
-    c.algo.total_frames = int(c.algo.frames_per_batch) * iterations
+    fpb = frames_per_batch(c.algo)
+    c.algo.total_frames = fpb * iterations
     with tempfile.TemporaryDirectory() as d:
         log = RunLogger(c, d)
         summary = train(c, d, log, progress=False)
@@ -108,7 +111,6 @@ def ppo_fps(iterations: int, *overrides) -> tuple[float, float]:
     # so the rows after one are dropped from the evaluation-free rate.
     evals = {i + 1 for i, r in enumerate(rows) if "eval/return" in r}
     kept = [r for i, r in enumerate(rows) if i not in evals and i > 0]   # row 0: warm-up
-    fpb = int(c.algo.frames_per_batch)
     return summary["fps_total"], len(kept) * fpb / sum(fpb / r["fps"] for r in kept)
 
 
@@ -175,25 +177,24 @@ def main():
                            ("batched_over_naive", "batched_fps_64", "naive_fps"),
                            ("collector_over_floor", "collector_fps_64", "floor_fps")):
         res[name] = statistics.median(r[num] / r[den] for r in runs)
-    # PPO: the paper's 16 envs with the default evaluation cadence, 50 iterations (one
-    # evaluation at the end: the default eval.every); torch threads as configured; median of
-    # the rounds.
+    # PPO: the paper's 16 envs with the default evaluation cadence, 4 updates (two evaluations
+    # at the default eval.every=2); torch threads as configured; median of the rounds.
     # Each round is preceded by a floor measurement: the pair shows which phase of the VM the
     # round ran in (the PPO rounds take minutes, the collection rounds above seconds).
-    iters = 3 if q else 50
+    iters, short = (3, 3) if q else (4, 3)
+    quick = ["algo.rollout_length=128", "eval.every=0"] if q else []
     ppo, floors = [], []
     for _ in range(k):
         floors.append(floor_fps(cfg, 64, 2, steps))
-        ppo.append(ppo_fps(iters, *(["eval.every=0"] if q else [])))
+        ppo.append(ppo_fps(iters, *quick))
     res["ppo_fps"] = statistics.median(p[0] for p in ppo)
     res["ppo_fps_no_eval"] = statistics.median(p[1] for p in ppo)
     res["ppo_rounds"] = [{"floor_fps": round(f, 1), "ppo_fps": round(p[0], 1)}
                          for f, p in zip(floors, ppo)]
     res["ppo_over_floor"] = statistics.median(p[0] / f for f, p in zip(floors, ppo))
-    short = 3 if q else 12
-    res["ppo_fps_torchrl_collector"] = ppo_fps(short, "eval.every=0",
+    res["ppo_fps_torchrl_collector"] = ppo_fps(short, *quick, "eval.every=0",
                                                "algo.collector=torchrl")[1]
-    res["ppo_fps_64_envs"] = ppo_fps(short, "eval.every=0", "algo.num_envs=64")[1]
+    res["ppo_fps_64_envs"] = ppo_fps(short, *quick, "eval.every=0", "algo.num_envs=64")[1]
     base = rss_child(0)
     res["rss_mib_16"], res["rss_mib_256"] = rss_child(16), rss_child(256)
     res["rss_envs_mib_16"] = res["rss_mib_16"] - base
@@ -208,7 +209,7 @@ def main():
             ("torchrl Collector, batched env N=64", "collector_fps_64"),
             ("BatchedCollector, batched env N=16", "batched_fps_16"),
             ("BatchedCollector, batched env N=64", "batched_fps_64"),
-            ("PPO, paper settings (16 envs), eval every 50", "ppo_fps"),
+            ("PPO, paper settings (16 envs), default evaluation", "ppo_fps"),
             ("  same, evaluation time left out", "ppo_fps_no_eval"),
             ("  same, torchrl Collector (no eval)", "ppo_fps_torchrl_collector"),
             ("  same, 64 envs, not the paper's 16 (no eval)", "ppo_fps_64_envs")]

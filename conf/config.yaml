@@ -19,7 +19,7 @@ threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
 train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
 eval:
-  every: 2                    # iterations between evaluations (0: only at the end): every 65 k frames
+  every: 2                    # updates between evaluations (0: only at the end): 65 k frames
   episodes: 64                # episodes per evaluation: what experiments/checkpoint_selection.py
                               # measured best.pt by (docs/formulation.md "Checkpoint selection")
   video_every: 10             # evaluations between videos of its episode 0 (0: none), into the

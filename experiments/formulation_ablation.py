@@ -14,8 +14,8 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
                                                         peak_led about the impedance controller
   paper_lr     reward                                   paper at algo.lr 1e-4 about the impedance
                                                         controller (peak_led's row: the lr study)
-  batch        algo.frames_per_batch                    8192 (~20 landings per update, against
-                                                        ~5 at the table's 2048; the same 2048
+  batch        algo.rollout_length                      512 x 16 envs = 8192 frames (~20 landings per update, against
+                                                        ~5 at 2048 in all; the same 2048
                                                         minibatches, so as many gradient steps
                                                         per frame), defaults otherwise
 
@@ -34,26 +34,34 @@ from common import RESULTS, ROOT, sweep
 from lunar_exp.report import main as report
 
 AS_RAN = ("algo.lr=3e-4",)     # the learning rate of every study before the "lr" study
+# Every study below ran with 2048 frames per update in all (128 steps per env; "batch": 512)
+# and a critic that saw the observation, before either default changed.
+CRITIC_AS_RAN = "algo.critic_inputs=observation"
+ROLLOUT_AS_RAN = "algo.rollout_length=128"
 SCORED_AS_RAN = "eval.stream=eval"  # every study below was reported on evaluation episodes,
                                     # before the periodic evaluation moved to validation ones
 
 STUDIES = {   # name -> (axes, results dir, default frames)
     "termination": (("task.success.terminate=true,false",
                      "reward.terms.torque_effort.params.scale=1.0,${robot.pd.torque_limit}",
-                     "reward=paper", "task.action.base=nominal", *AS_RAN, SCORED_AS_RAN),
+                     "reward=paper", "task.action.base=nominal", *AS_RAN, SCORED_AS_RAN,
+                     ROLLOUT_AS_RAN),
                     "formulation_ablation", 200_000),                    # before the base
     "peaks": (("reward=paper,peak_led", "task.action.base=nominal,impedance",
                *(f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
-                 for p in ("cap=0.99", "beyond_cap=flat")), *AS_RAN, SCORED_AS_RAN),
+                 for p in ("cap=0.99", "beyond_cap=flat")), *AS_RAN, SCORED_AS_RAN, ROLLOUT_AS_RAN),
               "peak_ablation", 300_000),                                 # before "barrier"
-    "barrier": (("reward=peak_led", "task.action.base=impedance", *AS_RAN, SCORED_AS_RAN),
+    "barrier": (("reward=peak_led", "task.action.base=impedance", *AS_RAN, SCORED_AS_RAN,
+                 ROLLOUT_AS_RAN),
                 "peak_barrier", 300_000),  # peak_led, barrier rising past its cap; paper: "peaks"
-    "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5", SCORED_AS_RAN),
+    "lr": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4,3e-5", SCORED_AS_RAN,
+            ROLLOUT_AS_RAN),
            "peak_lr", 300_000),                                       # 3e-4: the "barrier" study
-    "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4", SCORED_AS_RAN),
+    "paper_lr": (("reward=paper", "task.action.base=impedance", "algo.lr=1e-4", SCORED_AS_RAN,
+                  ROLLOUT_AS_RAN),
                  "paper_lr", 300_000),                       # peak_led at 1e-4: the "lr" study
     "batch": (("reward=peak_led", "task.action.base=impedance", "algo.lr=1e-4",
-               "algo.frames_per_batch=8192", SCORED_AS_RAN), "batch", 300_000),  # 2048: "lr"
+               "algo.rollout_length=512", SCORED_AS_RAN), "batch", 300_000),  # 128: "lr"
 }
 
 
@@ -72,7 +80,8 @@ def main():
     sweep_dir = args.sweep_dir or str(ROOT / "multirun" / name)
     if not args.report_only:
         sweep(list(axes), args.seeds, frames, args.launcher, sweep_dir,
-              ["eval.every=50", "eval.episodes=32", "eval.video_every=0", *args.extra])
+              ["eval.every=50", "eval.episodes=32", "eval.video_every=0", CRITIC_AS_RAN,
+               *args.extra])
     report([sweep_dir, "--out", str(RESULTS / name), "--baselines", "nominal,impedance",
             "--title", f"Formulation ablation, {args.study} (seeds {args.seeds}; {frames} frames)"])
 

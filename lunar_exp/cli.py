@@ -15,6 +15,10 @@ _LEAVE_TO_HYDRA = ("-h", "--help", "--hydra-help", "-sc", "--shell-completion", 
 # Hydra flags that take a value in the next argument.
 _WITH_VALUE = ("-c", "--cfg", "-p", "--package", "-i", "--info")
 MAX_CHECKED_JOBS = 64
+# Keys a config no longer has -> what took their place (a `+key=` would otherwise be accepted
+# and then ignored).
+RENAMED = {"algo.frames_per_batch": "algo.rollout_length (steps per env per update; frames per "
+                                    "batch = algo.rollout_length x algo.num_envs)"}
 
 
 def refuse(message: str, code: int = 2):
@@ -118,6 +122,10 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
         return
     if config_name == "config":
         _check_run_dir(argv)
+    for a in overrides:
+        key = a.split("=")[0].lstrip("+~")
+        if key in RENAMED:
+            refuse(f"{key}: no longer a key; use {RENAMED[key]}")
     try:
         jobs = _jobs(overrides)
     except Exception as e:  # noqa: BLE001 - override syntax

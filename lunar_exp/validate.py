@@ -380,13 +380,13 @@ def validate(cfg, config_name: str | None = None) -> None:
         _num(cfg, "eval.seed", lo=0, hi=MAX_SEED, integer=True)
     if "algo" in cfg:
         a = cfg.algo
-        from lunar_exp.rl.algorithms import ALGORITHMS
+        from lunar_exp.rl.algorithms import ALGORITHMS, frames_per_batch
         from lunar_exp.rl.algorithms.ppo import LR_SCHEDULES
         if a.get("name") not in ALGORITHMS:
             raise ConfigError(f"algo.name={a.get('name')!r}: allowed {sorted(ALGORITHMS)}")
         if a.lr_schedule not in LR_SCHEDULES:
             raise ConfigError(f"algo.lr_schedule={a.lr_schedule!r}: allowed {list(LR_SCHEDULES)}")
-        for k in ("frames_per_batch", "minibatch_size", "epochs", "total_frames",
+        for k in ("rollout_length", "minibatch_size", "epochs", "total_frames",
                   "collect_threads"):
             _num(cfg, f"algo.{k}", lo=1, integer=True)
         _num(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
@@ -399,16 +399,16 @@ def validate(cfg, config_name: str | None = None) -> None:
             raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
         if a.get("critic_inputs", "observation") not in CRITIC_INPUTS:
             raise ConfigError(f"algo.critic_inputs={a.critic_inputs!r}: allowed {list(CRITIC_INPUTS)}")
-        if not cfg.get("resume") and a.total_frames < 2 * a.frames_per_batch:
+        fpb = frames_per_batch(a)
+        per_batch = (f"algo.rollout_length={a.rollout_length} x algo.num_envs={a.num_envs} = "
+                     f"{fpb} frames per batch")
+        if not cfg.get("resume") and a.total_frames < 2 * fpb:
             raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
-                              f"(2 x algo.frames_per_batch={a.frames_per_batch}); the first batch "
-                              "only seeds the observation normalizer, so nothing would be trained")
-        if a.minibatch_size > a.frames_per_batch:
-            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than "
-                              f"algo.frames_per_batch={a.frames_per_batch}")
-        if a.frames_per_batch % a.num_envs:
-            raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: not a multiple of "
-                              f"algo.num_envs={a.num_envs}")
+                              f"({per_batch}); the first batch only seeds the observation "
+                              "normalizer, so nothing would be trained")
+        if a.minibatch_size > fpb:
+            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than a batch "
+                              f"({per_batch})")
         if a.matmul_dtype not in MATMUL_DTYPES:
             raise ConfigError(f"algo.matmul_dtype={a.matmul_dtype!r}: allowed {list(MATMUL_DTYPES)}")
         if a.collector not in COLLECTORS:

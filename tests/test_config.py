@@ -44,10 +44,10 @@ def test_cfg_job_prints_every_paper_table():
                  "action_smoothness": -1e-3, "contact_ratio": 0.15,
                  "normal_force_variance": -1e-4, "failure": -300.0, "success": 250.0}
     a = c["algo"]
-    assert (a["hidden"], a["frames_per_batch"], a["minibatch_size"], a["epochs"], a["gamma"],
+    assert (a["hidden"], a["rollout_length"], a["minibatch_size"], a["epochs"], a["gamma"],
             a["gae_lambda"], a["clip_epsilon"], a["target_kl"], a["entropy_coef"],
             a["value_coef"], a["max_grad_norm"], a["num_envs"]) == \
-        ([512, 512], 2048 * 16, 2048, 5, 0.99, 0.95, 0.2, 0.12, 0.0, 0.5, 0.5, 16)  # 2048 per env
+        ([512, 512], 2048, 2048, 5, 0.99, 0.95, 0.2, 0.12, 0.0, 0.5, 0.5, 16)
 
 
 def test_default_config_is_valid():

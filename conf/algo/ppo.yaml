@@ -4,9 +4,9 @@ name: ppo
 hidden: [512, 512]          # actor and critic MLP layers
 activation: elu
 num_envs: 16                # parallel envs
-frames_per_batch: 32768     # the table's rollout length 2048 per env x its 16 envs: the table lists
-                            # Stable-Baselines3's PPO arguments, whose n_steps counts steps per env
-                            # (docs/formulation.md "Rollout length"; 2048 in all before)
+rollout_length: 2048        # the table's rollout length: steps per env per update (SB3's n_steps,
+                            # whose PPO arguments the table lists): 2048 x 16 envs = 32,768 frames
+                            # per update (docs/formulation.md "Rollout length"; 2048 in all before)
 minibatch_size: 2048        # batch size (16 minibatches per epoch)
 epochs: 5                   # epochs per update
 gamma: 0.99

@@ -3,7 +3,7 @@
 algo:
   hidden: [64, 64]
   num_envs: 8
-  frames_per_batch: 512
+  rollout_length: 64          # x 8 envs: 512 frames per update
   minibatch_size: 256
   epochs: 2
   total_frames: 2048

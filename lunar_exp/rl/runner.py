@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
-from lunar_exp.rl.algorithms import make_algorithm
+from lunar_exp.rl.algorithms import frames_per_batch, make_algorithm
 from lunar_exp.rl.collect import BatchedCollector
 from lunar_exp.rl.episodes import EpisodeTracker
 from lunar_exp.rl.models import obs_size
@@ -120,7 +120,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
     if remaining <= 0:
         env.close(), eval_env.close()
         return summary
-    fpb = int(algo_cfg.frames_per_batch)
+    fpb = frames_per_batch(algo_cfg)
     collector = make_collector(env, algorithm.collection_policy(), algo_cfg.collector, fpb,
                                math.ceil(remaining / fpb) * fpb, device)
     tracker = EpisodeTracker(algo_cfg.num_envs, env.reward_term_names)

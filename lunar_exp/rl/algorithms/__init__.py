@@ -47,6 +47,12 @@ def _ppo():
 ALGORITHMS = {"ppo": _ppo}
 
 
+def frames_per_batch(algo_cfg) -> int:
+    """Frames collected per update: algo.rollout_length steps of each of algo.num_envs envs (the
+    paper's table gives the rollout length per env, as Stable-Baselines3's n_steps)."""
+    return int(algo_cfg.rollout_length) * int(algo_cfg.num_envs)
+
+
 def make_algorithm(algo_cfg, obs_size: int, device: torch.device,
                    action_size: int = N_JOINTS) -> Algorithm:
     """action_size: lunar_exp.task.landing.action_size of the env it acts in."""
