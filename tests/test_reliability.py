@@ -119,6 +119,32 @@ def test_sigterm_checkpoints_and_resume_continues(tmp_path):
     assert resumed["frames"] == ck["frames"] + 512 and resumed["iteration"] == ck["iteration"] + 1
 
 
+def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monkeypatch):
+    from lunar_exp.envs.batched import BatchedLandingEnv
+
+    steps = {"n": 0}
+    real = BatchedLandingEnv.advance
+
+    def advance(self, action):
+        steps["n"] += 1
+        if steps["n"] == 64 + 10:    # the 11th step of the second batch (smoke: 64 per batch)
+            signal.raise_signal(signal.SIGTERM)
+        return real(self, action)
+
+    monkeypatch.setattr(BatchedLandingEnv, "advance", advance)
+    summary = run(compose(TINY + ["algo.total_frames=4096"]), tmp_path, progress=False)
+    assert summary["stopped_by"] == "SIGTERM" and summary["iteration"] == 1
+    ck = ckpt_io.load(tmp_path / "checkpoints" / "last.pt")
+    assert (ck["frames"], ck["iteration"]) == (512, 1)      # the partial batch is not counted
+    assert not (tmp_path / "checkpoints" / "final.pt").exists()
+    rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
+    assert len(rows) == 2 and rows[-1]["frames"] == 512 and "eval/return" in rows[-1]
+    assert summary["eval/return"] == rows[-1]["eval/return"]
+    # the stop came at the next step: the second batch's 64 steps were never all taken
+    # (the stop's evaluation adds its own, one episode of at most env.episode_steps=100)
+    assert steps["n"] <= 64 + 10 + 100
+
+
 def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
     from lunar_exp.rl.algorithms.ppo import PPO
 

@@ -23,15 +23,21 @@ from lunar_exp.task.landing import CRITIC_STATE
 _INPUTS = ("observation", *O.LAYOUT)
 
 
+class CollectionInterrupted(Exception):
+    """The collector's `interrupt` fired within a batch; the partial batch is dropped."""
+
+
 class BatchedCollector:
     """Iterates over [num_envs, frames_per_batch / num_envs] batches until total_frames.
 
     policy: a TensorDictModule whose module maps its in_keys ("observation" or named slices of
     it, in order) to its out_keys, e.g. `lunar_exp.rl.models.sampling_policy(actor)`. Parameters are shared,
-    so `update_policy_weights_` has nothing to do."""
+    so `update_policy_weights_` has nothing to do. interrupt: called before every control step;
+    once it returns True the iteration raises CollectionInterrupted (a stop request then waits
+    for one step, not for a whole batch)."""
 
     def __init__(self, env: BatchedLandingEnv, policy, frames_per_batch: int, total_frames: int,
-                 exploration_type: ExplorationType = ExplorationType.RANDOM):
+                 exploration_type: ExplorationType = ExplorationType.RANDOM, interrupt=None):
         n = env.batch_size[0]
         if frames_per_batch % n:
             raise ValueError(f"frames_per_batch={frames_per_batch} is not a multiple of "
@@ -40,6 +46,7 @@ class BatchedCollector:
         self.N, self.T = n, frames_per_batch // n
         self.total_frames = total_frames
         self.exploration_type = exploration_type
+        self.interrupt = interrupt
         self.in_keys, self.out_keys = list(policy.in_keys), list(policy.out_keys)
         unknown = [k for k in self.in_keys if k not in _INPUTS]
         if unknown:
@@ -90,6 +97,8 @@ class BatchedCollector:
         outs, traj = None, np.empty((N, T), dtype=np.int64)
         module = self.policy.module
         for t in range(T):
+            if self.interrupt is not None and self.interrupt():
+                raise CollectionInterrupted(f"interrupted at step {t} of {T}")
             obs_buf[:, t] = self._obs
             critic_buf[:, t] = self._critic
             flat = torch.from_numpy(self._obs)

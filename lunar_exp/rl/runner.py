@@ -16,7 +16,7 @@ from tqdm import tqdm
 from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization
 from lunar_exp.rl import checkpoint as ckpt_io
 from lunar_exp.rl.algorithms import frames_per_batch, make_algorithm
-from lunar_exp.rl.collect import BatchedCollector
+from lunar_exp.rl.collect import BatchedCollector, CollectionInterrupted
 from lunar_exp.rl.episodes import EpisodeTracker
 from lunar_exp.rl.models import obs_size
 from lunar_exp.rl.policies import evaluate_policy
@@ -48,7 +48,9 @@ class _checkpoint_on_crash:
 
 
 class _Stop:
-    """SIGINT/SIGTERM -> finish the current iteration, checkpoint, close loggers."""
+    """SIGINT/SIGTERM -> stop at the next control step (BatchedCollector: the batch being
+    collected is dropped; torchrl's Collector: after its batch) or after the update under way,
+    checkpoint, evaluate, close loggers."""
 
     def __init__(self):
         self.requested = None
@@ -67,16 +69,18 @@ class _Stop:
             signal.signal(s, h)
 
 
-def make_collector(env, policy, kind: str, frames_per_batch: int, total_frames: int, device):
+def make_collector(env, policy, kind: str, frames_per_batch: int, total_frames: int, device,
+                   interrupt=None):
     """algo.collector: the BatchedCollector (batched env, CPU policy) or torchrl's Collector;
-    both yield the same batches."""
+    both yield the same batches. interrupt: the BatchedCollector's (torchrl's Collector has
+    none: a stop waits for its batch)."""
     from lunar_exp.envs.batched import BatchedLandingEnv
 
     fast = isinstance(env, BatchedLandingEnv) and device.type == "cpu"
     if kind == "batched" or (kind == "auto" and fast):
         if not fast:
             raise ValueError("algo.collector=batched: needs env.backend=batched and a CPU policy")
-        return BatchedCollector(env, policy, frames_per_batch, total_frames)
+        return BatchedCollector(env, policy, frames_per_batch, total_frames, interrupt=interrupt)
     # The policy is feed-forward: it needs no env transforms (no InitTracker).
     return Collector(env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
                      device=device, auto_register_policy_transforms=False)
@@ -121,8 +125,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
         env.close(), eval_env.close()
         return summary
     fpb = frames_per_batch(algo_cfg)
+    stop = _Stop()
     collector = make_collector(env, algorithm.collection_policy(), algo_cfg.collector, fpb,
-                               math.ceil(remaining / fpb) * fpb, device)
+                               math.ceil(remaining / fpb) * fpb, device,
+                               interrupt=lambda: stop.requested is not None)
     tracker = EpisodeTracker(algo_cfg.num_envs, env.reward_term_names)
     recent: list[dict] = []
     bar = tqdm(total=int(algo_cfg.total_frames), initial=frames, unit="frame",
@@ -136,9 +142,40 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                      extra={"best_eval_return": best, "eval_return": eval_return},
                      revision=revision)
 
+    def evaluate(row: dict, last: bool):
+        """The periodic evaluation into row (best.pt when it is the best so far); -> a video
+        path or None."""
+        nonlocal best
+        eval_env.set_seed(cfg.eval.seed)   # every evaluation scores the same episodes
+        ev = summarize(evaluate_policy(eval_env, algorithm.evaluation_policy(),
+                                       cfg.eval.episodes, int(cfg.env.episode_steps)))
+        row.update({f"eval/{k}": v for k, v in ev.items()})
+        if ev["return"] > best:
+            best = ev["return"]
+            save("best.pt", ev["return"])
+        return videos.after_evaluation(algorithm.evaluation_policy(), iteration, frames, last)
+
     stop_reason = "total_frames"
-    with _Stop() as stop, _checkpoint_on_crash(save), bar:      # the bar closes on any exit
-        for data in collector:
+    batches = iter(collector)
+    with stop, _checkpoint_on_crash(save), bar:      # the bar closes on any exit
+        while True:
+            try:
+                data = next(batches)
+            except StopIteration:
+                break
+            except CollectionInterrupted:
+                # A stop within a batch: the partial batch is dropped (never counted, so a
+                # resumed run skips none). last.pt first: a SIGKILL after SIGTERM (a Slurm
+                # preemption's grace period) still finds it; then the stop's evaluation.
+                save("last.pt")
+                now = time.time()
+                row = {"iteration": iteration, "wall_time_s": now - t_start,
+                       "fps_total": (frames - frames_at_start) / max(now - t_start, 1e-9)}
+                video = evaluate(row, last=True)
+                logger.log(row, step=frames, videos={"eval/video": video} if video else None)
+                summary = {**summary, **row}
+                stop_reason = stop.requested
+                break
             finished = tracker.update(data)        # episode metrics in the reward's own units
             recent = (recent + finished)[-100:]
             torch.set_num_threads(cfg.threads)
@@ -160,15 +197,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             last = frames >= int(algo_cfg.total_frames) or stop.requested is not None
             video = None
             if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
-                eval_env.set_seed(cfg.eval.seed)   # every evaluation scores the same episodes
-                ev = summarize(evaluate_policy(eval_env, algorithm.evaluation_policy(),
-                                               cfg.eval.episodes, int(cfg.env.episode_steps)))
-                row.update({f"eval/{k}": v for k, v in ev.items()})
-                if ev["return"] > best:
-                    best = ev["return"]
-                    save("best.pt", ev["return"])
-                video = videos.after_evaluation(algorithm.evaluation_policy(), iteration,
-                                                frames, last)
+                video = evaluate(row, last)
             logger.log(row, step=frames, videos={"eval/video": video} if video else None)
             bar.update(data.numel())
             bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
