@@ -44,6 +44,24 @@ def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
     assert r.terms["peak_growth_lin"][0] == 0.0
 
 
+def test_the_rewards_read_the_action_joint_targets_applied(make_cfg):
+    # With a base controller the applied action is the residual plus the law's: step() reuses
+    # joint_targets' mapping of the same action, and maps any other action itself.
+    cfg = make_cfg(*TC1, "task.action.base=impedance")
+    x, y = np.full((1, 12), 0.3), np.full((1, 12), -0.5)
+
+    def smoothness(targets_of):
+        logic, _, sd = logic_at_start(cfg)
+        if targets_of is not None:
+            logic.joint_targets(targets_of)
+        return logic.step(x, sd).terms["action_smoothness"][0]
+
+    alone = smoothness(None)
+    assert smoothness(x) == alone and smoothness(y) == alone
+    logic, _, _ = logic_at_start(cfg)
+    assert not np.allclose(logic.applied_action(x), x)     # the law's part is not zero here
+
+
 def test_control_step_window_reads_the_step_mean(make_cfg):
     """task.impact_window=control_step: the peaks read each control step's mean acceleration,
     so a 2 ms spike counts a tenth and a sustained braking in full, linear and angular alike."""

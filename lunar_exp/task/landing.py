@@ -176,6 +176,7 @@ class LandingLogic:
         self.min_clearance = np.full(B, np.inf)
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
         self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what action_map reads
+        self._mapped = None       # (action, applied action) of this step's joint_targets
 
     def applied_action(self, action: np.ndarray) -> np.ndarray:
         """The policy's action in [-1, 1] -> the joint action applied (action_map), from the
@@ -197,6 +198,7 @@ class LandingLogic:
             raise ValueError(f"action: non-finite values in env rows {rows}; actions must be "
                              "finite numbers in [-1, 1]")
         a = self.applied_action(action)
+        self._mapped = (action.copy(), a)      # step() reads it: the base law runs once a step
         act = self.task_cfg.action
         if act.residual:
             q = self.q_nom + math.radians(act.scale_deg) * a
@@ -209,6 +211,7 @@ class LandingLogic:
         """Start episodes in `rows` (int indices): `episodes` their sim/episode.Episode draws,
         sensordata (len(rows), nsensordata) of the initial state. Returns the observations of
         those rows."""
+        self._mapped = None
         for name in ("step_count", "peak_lin", "peak_ang", "stable_steps", "td_speed",
                      "td_clearance", "max_stroke", "phase"):
             getattr(self, name)[rows] = 0
@@ -273,8 +276,8 @@ class LandingLogic:
                                   self.task_cfg.phases.rest_velocity)
 
     def step(self, action: np.ndarray, sensordata: np.ndarray) -> StepResult:
-        """action (B, A): the policy's, as given to joint_targets for this step (mapped to the
-        applied joint action here again for the rewards); sensordata (B, S, nsensordata)."""
+        """action (B, A): the policy's, as given to joint_targets for this step (the rewards read
+        the joint action it mapped that to); sensordata (B, S, nsensordata)."""
         t = self.task_cfg
         rows = slice(None)
         sig = extract(self.layout, sensordata, self.gravity)
@@ -317,7 +320,9 @@ class LandingLogic:
 
         # The rewards read the joint action as applied (action_map: with a base controller,
         # its part too): the same landing is rewarded the same, whichever part commanded it.
-        a = self.applied_action(action)
+        mapped, self._mapped = self._mapped, None
+        a = mapped[1] if mapped is not None and np.array_equal(mapped[0], action) \
+            else self.applied_action(action)
         lim = t.limits
         ctx = StepContext(
             step_lin_acc=step_lin, step_ang_acc=step_ang, peak_lin_growth=growth_lin,
