@@ -381,11 +381,13 @@ def validate(cfg, config_name: str | None = None) -> None:
     if "algo" in cfg:
         a = cfg.algo
         from lunar_exp.rl.algorithms import ALGORITHMS, frames_per_batch
-        from lunar_exp.rl.algorithms.ppo import LR_SCHEDULES
+        from lunar_exp.rl.algorithms.ppo import KL_STOPS, LR_SCHEDULES
         if a.get("name") not in ALGORITHMS:
             raise ConfigError(f"algo.name={a.get('name')!r}: allowed {sorted(ALGORITHMS)}")
         if a.lr_schedule not in LR_SCHEDULES:
             raise ConfigError(f"algo.lr_schedule={a.lr_schedule!r}: allowed {list(LR_SCHEDULES)}")
+        if a.kl_stop not in KL_STOPS:
+            raise ConfigError(f"algo.kl_stop={a.kl_stop!r}: allowed {list(KL_STOPS)}")
         for k in ("rollout_length", "minibatch_size", "epochs", "total_frames",
                   "collect_threads"):
             _num(cfg, f"algo.{k}", lo=1, integer=True)

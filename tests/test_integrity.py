@@ -27,6 +27,7 @@ BAD_TRAIN = [
     (["algo.activation=swish"], "algo.activation"), (["algo.critic_inputs=oracle"], "algo.critic_inputs"), (["algo.hidden=[0]"], "algo.hidden"),
     (["algo.hidden=[]"], "algo.hidden"), (["algo.lr=-1"], "algo.lr"), (["algo.lr=nan"], "algo.lr"),
     (["algo.gamma=1.5"], "algo.gamma"), (["algo.epochs=0"], "algo.epochs"),
+    (["algo.kl_stop=batch"], "algo.kl_stop"),
     (["algo.num_envs=0"], "algo.num_envs"), (["algo.num_envs=100000"], "algo.num_envs"),
     (["algo.rollout_length=0"], "algo.rollout_length"),
     (["algo.frames_per_batch=2048"], "use algo.rollout_length"),

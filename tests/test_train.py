@@ -62,6 +62,18 @@ def test_learning_rate_schedule_sets_and_logs_the_rate(trained, tmp_path):
     assert [r["lr"] for r in rows] == pytest.approx([lr, 0.5 * lr])
 
 
+@pytest.mark.parametrize("kl_stop, steps", [("minibatch", 1), ("epoch", 2)])
+def test_target_kl_ends_the_update_where_kl_stop_says(tmp_path, kl_stop, steps):
+    # smoke: 2 minibatches of 256 per epoch, 2 epochs. A target that any step exceeds by far
+    # (Adam's first steps at lr 1e-2 move every weight by ~1e-2): SB3's rule (minibatch) steps
+    # on the first minibatch only, the epoch rule finishes its first epoch.
+    cfg = compose([*SMOKE, f"algo.kl_stop={kl_stop}", "algo.target_kl=1e-7", "algo.lr=1e-2"])
+    run(cfg, tmp_path, progress=False)
+    row = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")][-1]
+    assert row["loss/gradient_steps"] == steps and row["loss/kl_early_stop"] is True
+    assert row["loss/epochs"] == steps - 1
+
+
 def test_checkpoint_restores_actor_and_normalizer(trained):
     cfg, d, _ = trained
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)

@@ -12,7 +12,11 @@ epochs: 5                   # epochs per update
 gamma: 0.99
 gae_lambda: 0.95
 clip_epsilon: 0.2
-target_kl: 0.12             # the epoch loop stops once approx KL exceeds it
+target_kl: 0.12
+kl_stop: epoch              # where target_kl ends an update: epoch (ours until session 14): after an
+                            # epoch whose mean KL estimate (k1) exceeds it | minibatch (SB3's, whose
+                            # arguments the table lists): before any minibatch step whose KL
+                            # estimate (k3) exceeds 1.5 x target_kl (docs/formulation.md "KL stop")
 entropy_coef: 0.0
 value_coef: 0.5
 max_grad_norm: 0.5

@@ -17,6 +17,9 @@ from lunar_exp.sim.names import N_JOINTS
 
 # algo.lr_schedule -> factor of algo.lr at a fraction of the run's frames
 LR_SCHEDULES = {"constant": lambda f: 1.0, "linear": lambda f: max(0.0, 1.0 - f)}
+# algo.kl_stop: where algo.target_kl ends an update (docs/formulation.md "KL stop")
+KL_STOPS = ("minibatch", "epoch")
+SB3_KL_FACTOR = 1.5      # minibatch: SB3 stops at 1.5 x target_kl
 
 
 class PPO:
@@ -80,7 +83,7 @@ class PPO:
         groups = [list(self.actor.parameters()), list(self.critic.parameters())]
         n = data.numel()
         mb = min(int(algo.minibatch_size), n)
-        logs, epochs_done, stopped_early = [], 0, False
+        logs, epochs_done, steps, stopped_early = [], 0, 0, False
         for epoch in range(int(algo.epochs)):
             if epoch == 0 or algo.recompute_advantage:
                 with torch.no_grad():
@@ -94,6 +97,14 @@ class PPO:
             for i in range(0, n - mb + 1, mb):
                 batch = flat if perm is None else flat[perm[i:i + mb]]
                 out = loss_fn(batch)
+                kl = out["kl_approx"].item()            # k1: mean(log pi_old - log pi)
+                # k3 = mean(r - 1 - log r), r = pi / pi_old (SB3's estimate, >= 0: the clamp
+                # takes float32 rounding near 0): from the loss's own mean ratio and k1, no
+                # second forward pass.
+                kl3 = max(0.0, out["mean_ratio"].item() - 1.0 + kl)
+                if algo.kl_stop == "minibatch" and kl3 > SB3_KL_FACTOR * algo.target_kl:
+                    stopped_early = True                # this minibatch is not stepped on
+                    break
                 loss = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
                 optim.zero_grad()
                 loss.backward()
@@ -104,27 +115,30 @@ class PPO:
                         raise TrainingDiverged(f"PPO update: non-finite {what} ({value}) in "
                                                f"epoch {epoch + 1}; the update was not applied")
                 optim.step()
-                kl = out.get("kl_approx", torch.tensor(float("nan"))).item()
+                steps += 1
                 kls.append(kl)
                 logs.append({"loss/objective": out["loss_objective"].item(),
                              "loss/critic": out["loss_critic"].item(),
-                             "loss/approx_kl": kl,
+                             "loss/approx_kl": kl, "loss/approx_kl_k3": kl3,
                              "loss/clip_fraction": out.get("clip_fraction", torch.tensor(float("nan"))).item(),
                              "loss/entropy": out.get("entropy", torch.tensor(float("nan"))).item(),
                              "loss/grad_norm": float(gn)})
+            if stopped_early:
+                break
             epochs_done += 1
             finite = [k for k in kls if math.isfinite(k)]
-            if finite and np.mean(finite) > algo.target_kl:
+            if algo.kl_stop == "epoch" and finite and np.mean(finite) > algo.target_kl:
                 stopped_early = True
                 break
         with torch.no_grad():
             v, ret = data["state_value"].reshape(-1), data["value_target"].reshape(-1)
             ev = 1.0 - torch.var(ret - v) / torch.var(ret).clamp(min=1e-8)
         stats = {}
-        for k in logs[0]:
+        for k in (logs[0] if logs else ()):
             vals = [l[k] for l in logs if math.isfinite(l[k])]
             stats[k] = float(np.mean(vals)) if vals else None
         stats.update({"loss/explained_variance": float(ev), "loss/epochs": epochs_done,
+                      "loss/gradient_steps": steps,
                       "loss/kl_early_stop": stopped_early,
                       "action_std": float(data["scale"].mean()) if "scale" in data.keys() else None})
         return stats
