@@ -145,6 +145,38 @@ def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monk
     assert steps["n"] <= 64 + 10 + 100
 
 
+def test_a_second_signal_skips_the_stop_s_evaluation(tmp_path, monkeypatch):
+    from lunar_exp.rl import runner
+
+    def evaluation_interrupted(*args, **kwargs):
+        signal.raise_signal(signal.SIGINT)       # the user presses Ctrl-C again
+        raise AssertionError("the second signal did not end the evaluation")
+
+    # the first signal arrives while the second batch's update runs
+    real_make = runner.make_algorithm
+
+    def make_algorithm(*args, **kwargs):
+        algo = real_make(*args, **kwargs)
+        update, calls = algo.update, {"n": 0}
+
+        def signalling_update(data):
+            calls["n"] += 1
+            if calls["n"] == 2:
+                signal.raise_signal(signal.SIGTERM)
+            return update(data)
+        algo.update = signalling_update
+        return algo
+
+    monkeypatch.setattr(runner, "make_algorithm", make_algorithm)
+    monkeypatch.setattr(runner, "evaluate_policy", evaluation_interrupted)
+    summary = run(compose(TINY + ["algo.total_frames=4096"]), tmp_path, progress=False)
+    assert summary["stopped_by"] == "SIGTERM" and summary["iteration"] == 2
+    ck = ckpt_io.load(tmp_path / "checkpoints" / "last.pt")
+    assert (ck["frames"], ck["iteration"]) == (1024, 2)    # the update under way was finished
+    rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
+    assert len(rows) == 2 and "eval/return" not in rows[-1]
+
+
 def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
     from lunar_exp.rl.algorithms.ppo import PPO
 

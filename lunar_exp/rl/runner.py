@@ -50,10 +50,12 @@ class _checkpoint_on_crash:
 class _Stop:
     """SIGINT/SIGTERM -> stop at the next control step (BatchedCollector: the batch being
     collected is dropped; torchrl's Collector: after its batch) or after the update under way,
-    checkpoint, evaluate, close loggers."""
+    checkpoint, evaluate, close loggers. A second signal during the stop's evaluation skips it
+    (KeyboardInterrupt, while `interruptible`)."""
 
     def __init__(self):
         self.requested = None
+        self.interruptible = False
         self._old = {}
 
     def __enter__(self):
@@ -62,6 +64,8 @@ class _Stop:
         return self
 
     def _handle(self, signum, frame):
+        if self.requested is not None and self.interruptible:
+            raise KeyboardInterrupt
         self.requested = signal.Signals(signum).name
 
     def __exit__(self, *exc):
@@ -155,6 +159,18 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             save("best.pt", ev["return"])
         return videos.after_evaluation(algorithm.evaluation_policy(), iteration, frames, last)
 
+    def stop_evaluation(row: dict):
+        """On a stop: last.pt first (a SIGKILL after SIGTERM, a Slurm preemption's grace period
+        over, still finds it), then the evaluation, which a second signal skips."""
+        save("last.pt")
+        stop.interruptible = True
+        try:
+            return evaluate(row, last=True)
+        except KeyboardInterrupt:
+            return None
+        finally:
+            stop.interruptible = False
+
     stop_reason = "total_frames"
     batches = iter(collector)
     with stop, _checkpoint_on_crash(save), bar:      # the bar closes on any exit
@@ -165,13 +181,11 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                 break
             except CollectionInterrupted:
                 # A stop within a batch: the partial batch is dropped (never counted, so a
-                # resumed run skips none). last.pt first: a SIGKILL after SIGTERM (a Slurm
-                # preemption's grace period) still finds it; then the stop's evaluation.
-                save("last.pt")
+                # resumed run skips none).
                 now = time.time()
                 row = {"iteration": iteration, "wall_time_s": now - t_start,
                        "fps_total": (frames - frames_at_start) / max(now - t_start, 1e-9)}
-                video = evaluate(row, last=True)
+                video = stop_evaluation(row)
                 logger.log(row, step=frames, videos={"eval/video": video} if video else None)
                 summary = {**summary, **row}
                 stop_reason = stop.requested
@@ -196,7 +210,9 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
             last = frames >= int(algo_cfg.total_frames) or stop.requested is not None
             video = None
-            if (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
+            if stop.requested is not None:
+                video = stop_evaluation(row)
+            elif (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
                 video = evaluate(row, last)
             logger.log(row, step=frames, videos={"eval/video": video} if video else None)
             bar.update(data.numel())
