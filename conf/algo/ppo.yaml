@@ -13,10 +13,11 @@ gamma: 0.99
 gae_lambda: 0.95
 clip_epsilon: 0.2
 target_kl: 0.12
-kl_stop: epoch              # where target_kl ends an update: epoch (ours until session 14): after an
+kl_stop: epoch              # where target_kl ends an update: epoch (ours, by evidence): after an
                             # epoch whose mean KL estimate (k1) exceeds it | minibatch (SB3's, whose
-                            # arguments the table lists): before any minibatch step whose KL
-                            # estimate (k3) exceeds 1.5 x target_kl (docs/formulation.md "KL stop")
+                            # arguments the table lists; lands harder): before any minibatch step
+                            # whose KL estimate (k3) exceeds 1.5 x target_kl (docs/formulation.md
+                            # "KL stop")
 entropy_coef: 0.0
 value_coef: 0.5
 max_grad_norm: 0.5
