@@ -197,6 +197,11 @@ def test_the_critic_state_is_the_task_s_and_the_episode_s():
         np.testing.assert_allclose(state[:, -len(CRITIC_EPISODE):],
                                    episode_parameters(env.episodes), rtol=1e-6)
         assert len(set(state[:, CRITIC_STATE.index("total_mass")])) == 3   # each env's own
+        for i, e in enumerate(env.episodes):       # each column is the episode value it names
+            col = {k: state[i, CRITIC_STATE.index(k)] for k in CRITIC_EPISODE}
+            np.testing.assert_allclose(
+                [col["slope"], col["com_offset_y"], col["stiffness_modulus"]],
+                [e.slope, e.com_offset[1], e.stiffness_modulus], rtol=1e-6)
         for _ in range(5):
             r = env.advance(np.zeros((3, 12)))
         now = env.critic_state()

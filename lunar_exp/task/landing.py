@@ -30,16 +30,21 @@ PHASES = ("contact_preparation", "energy_dissipation", "stabilization")
 # left before truncation, touchdown), and the episode's drawn parameters no observation shows
 # before the feet carry load (sim/episode.Episode). Never the policy's input.
 CRITIC_TASK_STATE = ("landed", "window_progress", "time_fraction", "touched")
-CRITIC_EPISODE = ("total_mass", "inertia_scale", "com_offset_x", "com_offset_y", "slope",
-                  "protrusion_count", "friction_angle", "stiffness_modulus")
+_EPISODE_READERS = {   # name -> its value read off a sim/episode.Episode, in CRITIC_EPISODE order
+    "total_mass": lambda e: e.total_mass, "inertia_scale": lambda e: e.inertia_scale,
+    "com_offset_x": lambda e: e.com_offset[0], "com_offset_y": lambda e: e.com_offset[1],
+    "slope": lambda e: e.slope, "protrusion_count": lambda e: e.protrusion_count,
+    "friction_angle": lambda e: e.friction_angle,
+    "stiffness_modulus": lambda e: e.stiffness_modulus,
+}
+CRITIC_EPISODE = tuple(_EPISODE_READERS)
 CRITIC_STATE = CRITIC_TASK_STATE + CRITIC_EPISODE
 
 
 def episode_parameters(episodes) -> np.ndarray:
     """sim/episode.Episode objects -> their CRITIC_EPISODE values (len, 8)."""
-    return np.array([[e.total_mass, e.inertia_scale, e.com_offset[0], e.com_offset[1], e.slope,
-                      e.protrusion_count, e.friction_angle, e.stiffness_modulus]
-                     for e in episodes], dtype=np.float64)
+    return np.array([[read(e) for read in _EPISODE_READERS.values()] for e in episodes],
+                    dtype=np.float64)
 
 # Per-step diagnostics every stepper reports beside the observations (name -> dtype kind).
 DIAGNOSTICS = {
