@@ -118,10 +118,11 @@ class BatchedCollector:
             nxt["truncated"][:, t, 0] = r.truncated
             nxt["reward_terms"][:, t] = terms_array(r.terms, self.term_names)
             nxt["diagnostics"][:, t] = diagnostics_array(r.info)
-            nxt["critic_state"][:, t] = env.critic_state()
+            after = env.critic_state()             # a fresh array
+            nxt["critic_state"][:, t] = after
             done = np.flatnonzero(r.terminated | r.truncated)
             self._obs = env.reset_rows(done)
-            self._critic = env.critic_state()
+            self._critic = env.critic_state() if len(done) else after   # a reset changes it
             if len(done):                      # numbered as the Collector numbers them
                 start = int(self._traj.max()) + 1
                 self._traj[done] = np.arange(start, start + len(done))
