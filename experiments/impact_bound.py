@@ -12,6 +12,10 @@ For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them)
 * Where each policy's episode peak comes from: the impact measure per physics substep split
   into contact onsets (the first `--onset-ms` of every touchdown of any foot) and the rest
   (the legs braking, standing).
+* When it comes: the time from the first foot contact to the episode peak. A policy learns of
+  the contact at the end of the control step it happens in and acts from the next one, so a
+  peak within a control step or two of it is out of reach of any feedback on the contact;
+  what precedes it (the posture, the legs' speed) is all a policy can shape.
 
 Run: python experiments/impact_bound.py [--episodes 64] [--scenario random]
        [--checkpoint policies/residual_impedance.pt]
@@ -30,7 +34,7 @@ from lunar_exp.config import compose
 from lunar_exp.sim import names as N
 
 
-def episode_row(rec, min_clearance: float, onset_substeps: int) -> dict:
+def episode_row(rec, min_clearance: float, onset_substeps: int, substep_s: float) -> dict:
     force = rec.stack([N.s_foot_touch(leg) for leg in N.LEGS])          # (T*S, 4)
     on = force > rec.contact_threshold
     starts = on & ~np.vstack([np.zeros((1, on.shape[1]), bool), on[:-1]])
@@ -39,6 +43,9 @@ def episode_row(rec, min_clearance: float, onset_substeps: int) -> dict:
         onset[k:k + onset_substeps] = True
     first_step = int(np.flatnonzero(rec.info["contact_count"] > 0)[0]) if on.any() else None
     lin = rec.lin_acc
+    if on.any():
+        first_substep = int(np.flatnonzero(on.any(1))[0])
+        peak_after_ms = (int(lin.argmax()) - first_substep) * substep_s * 1000.0
     row = {"peak": float(lin.max()), "onset_peak": float(lin[onset].max(initial=0.0)),
            "rest_peak": float(lin[~onset].max(initial=0.0)),
            "success": bool(rec.info["success"].any()),
@@ -47,11 +54,12 @@ def episode_row(rec, min_clearance: float, onset_substeps: int) -> dict:
         v = max(-float(rec.info["v_n"][first_step - 1]), 0.0)
         c = float(rec.info["clearance"][first_step - 1])
         row.update(v_td=v, c_td=c, bound_strike=v * v / (2 * c),
-                   bound_window=v * v / (2 * max(c - min_clearance, 1e-6)))
+                   bound_window=v * v / (2 * max(c - min_clearance, 1e-6)),
+                   peak_after_contact_ms=peak_after_ms)
     return row
 
 
-def summary(rows: list[dict], limit: float) -> dict:
+def summary(rows: list[dict], limit: float, control_ms: float) -> dict:
     out = {}
     for key in ("peak", "onset_peak", "rest_peak", "bound_strike", "bound_window", "v_td", "c_td"):
         x = np.array([r[key] for r in rows if key in r])
@@ -60,6 +68,13 @@ def summary(rows: list[dict], limit: float) -> dict:
                         "share_le_limit": float(np.mean(x <= limit))}
     out["success"] = float(np.mean([r["success"] for r in rows]))
     out["onset_sets_peak"] = float(np.mean([r["onset_peak"] >= r["rest_peak"] for r in rows]))
+    after = np.array([r["peak_after_contact_ms"] for r in rows if "peak_after_contact_ms" in r])
+    if len(after):
+        out["peak_after_contact_ms"] = {
+            "median": float(np.median(after)), "p10": float(np.quantile(after, 0.1)),
+            "p90": float(np.quantile(after, 0.9)),
+            # within one / three control steps of the first contact
+            **{f"share_within_{n}_steps": float(np.mean(after < n * control_ms)) for n in (1, 3)}}
     return out
 
 
@@ -80,15 +95,18 @@ def main():
     rand = scenario_randomization(cfg)
     onset_substeps = max(1, round(args.onset_ms / 1000 / cfg.env.physics_timestep))
     limit = float(cfg.task.limits.lin_acc.limit)
+    control_ms = float(cfg.env.control_timestep) * 1000.0
     result = {"scenario": args.scenario, "episodes": args.episodes, "seed": int(cfg.seed),
               "onset_ms": args.onset_ms, "limit": limit, "policies": {}}
     for which in ("nominal", "impedance", args.checkpoint):
         policy, desc = load_policy(cfg, which)
         rows = [episode_row(record_episode(policy_config(cfg, which), policy, rand, seed=cfg.seed,
                                            purpose="eval", stream=i),
-                            float(cfg.task.success.min_clearance), onset_substeps)
+                            float(cfg.task.success.min_clearance), onset_substeps,
+                            float(cfg.env.physics_timestep))
                 for i in range(args.episodes)]
-        result["policies"][desc] = {"summary": summary(rows, limit), "episodes": rows}
+        result["policies"][desc] = {"summary": summary(rows, limit, control_ms),
+                                    "episodes": rows}
         print(desc, json.dumps(result["policies"][desc]["summary"]["peak"]), flush=True)
     out = RESULTS / f"impact_bound_{args.scenario}"
     out.with_suffix(".json").write_text(json.dumps(result, indent=1))
@@ -103,14 +121,18 @@ def markdown(result: dict) -> str:
              f"Medians over episodes (m/s^2); in brackets the share <= the {lim} m/s^2 limit. "
              f"Onsets: the first {result['onset_ms']:g} ms of every foot touchdown.", "",
              "| policy | success | episode peak | peak at onsets | peak elsewhere | "
-             "onset sets the peak | stroke bound (strike) | stroke bound (window) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "onset sets the peak | peak after the first contact (ms; share within 1 / 3 "
+             "control steps) | stroke bound (strike) | stroke bound (window) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for desc, r in result["policies"].items():
         s = r["summary"]
         cell = lambda k: f"{s[k]['median']:.2f} ({s[k]['share_le_limit']:.2f})" if k in s else "-"
+        t = s.get("peak_after_contact_ms")
+        when = (f"{t['median']:.0f} ({t['share_within_1_steps']:.2f} / "
+                f"{t['share_within_3_steps']:.2f})" if t else "-")
         lines.append(f"| {desc} | {s['success']:.2f} | {cell('peak')} | {cell('onset_peak')} | "
-                     f"{cell('rest_peak')} | {s['onset_sets_peak']:.2f} | {cell('bound_strike')} | "
-                     f"{cell('bound_window')} |")
+                     f"{cell('rest_peak')} | {s['onset_sets_peak']:.2f} | {when} | "
+                     f"{cell('bound_strike')} | {cell('bound_window')} |")
     first = next(iter(result["policies"].values()))["summary"]
     lines += ["", f"Touchdown (the last control step before the first contact): normal speed "
               f"median {first['v_td']['median']:.2f} m/s (p95 {first['v_td']['p95']:.2f}), "
