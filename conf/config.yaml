@@ -18,6 +18,11 @@ device: auto                  # auto: CUDA when present (as the paper), else CPU
 threads: 2                    # torch and MuJoCo threads
 resume: null                  # path to a checkpoint to continue from
 train_on_scenario: false      # true: train on the scenario's conditions (e.g. scenario=tc3)
+train_boundary:               # boundary episodes (ours; docs/formulation.md "Boundary episodes"):
+  share: 0.0                  # this share of the training episodes (never an evaluation's) draws
+  width: 0.1                  # each of `targets` within this fraction of its range from one end
+  targets: [total_mass, vertical_velocity, horizontal_velocity, slope, protrusion_count,
+            friction_angle, stiffness_modulus]   # what makes a landing hard (not the angles)
 eval:
   every: 2                    # updates between evaluations (0: only at the end): 65 k frames
   episodes: 64                # episodes per evaluation: what experiments/checkpoint_selection.py

@@ -358,6 +358,13 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(str(e)) from None
     validate_randomization(cfg.randomization)
     _check_protrusion_draws(cfg.randomization, max_rocks, "randomization")
+    if "train_boundary" in cfg:
+        _num(cfg, "train_boundary.share", lo=0, hi=1)
+        _num(cfg, "train_boundary.width", lo=0, hi=0.5, lo_open=True)
+        for name in cfg.train_boundary.targets:
+            if name not in E.TARGETS:
+                raise ConfigError(f"train_boundary.targets: unknown randomization target "
+                                  f"{name!r}; known: {list(E.TARGETS)}")
     _num(cfg, "threads", lo=1, hi=256, integer=True)
     dev = str(cfg.get("device"))
     if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):

@@ -94,3 +94,46 @@ def test_a_shared_stream_gives_every_env_the_episode_of_its_index(cfg):
     assert {e.total_mass for e in shared.episodes} == {plain.episodes[2].total_mass}
     assert plain.episodes[0].total_mass != plain.episodes[2].total_mass
     plain.close(), shared.close()
+
+
+def test_boundary_episodes_are_training_draws_at_the_envelope_s_ends(make_cfg):
+    """train_boundary.share=1: every training episode draws its boundary targets within
+    `width` of an end of their ranges, alike on both steppers; evaluation streams (tune,
+    eval) draw the envelope itself, the same episodes as without boundary episodes."""
+    from lunar_exp.config import plain
+    from lunar_exp.seeding import stream
+    from lunar_exp.sim.episode import TARGETS, sample_episode
+
+    edge = make_cfg("train_boundary.share=1.0", "train_boundary.width=0.1")
+    plain_cfg = make_cfg()
+    bat = BatchedLandingEnv(edge, 16, seed=3)
+    bat.reset()
+    targets = edge.train_boundary.targets
+    ends = {name: set() for name in targets}
+    for ep in bat.episodes:
+        for name in targets:
+            spec = edge.randomization[name]
+            lo, hi = (float(x) for x in spec.range)
+            x = (getattr(ep, name) - lo) / (hi - lo)
+            if spec.distribution == "integer":       # the lowest or highest round(0.1 x 13)
+                assert getattr(ep, name) in (0, 1, 11, 12), (name, getattr(ep, name))
+            else:
+                assert x <= 0.1 or x >= 0.9, (name, x)
+            ends[name].add(x > 0.5)
+    assert all(len(v) == 2 for v in ends.values())    # both ends drawn (16 episodes)
+    ref = ComposerLandingEnv(edge, 2, seed=3)
+    ref.reset()
+    assert [t.episode.total_mass for t in ref.tasks] == [e.total_mass for e in bat.episodes[:2]]
+    for purpose in ("tune", "eval"):
+        a, b = (BatchedLandingEnv(c, 3, seed=3, purpose=purpose) for c in (edge, plain_cfg))
+        a.reset(), b.reset()
+        for ea, eb in zip(a.episodes, b.episodes):
+            assert all(np.array_equal(getattr(ea, k), getattr(eb, k)) for k in TARGETS)
+    # share 0 (the default) draws the envelope's episodes from the same streams, no extra draw
+    no_edge = BatchedLandingEnv(plain_cfg, 8, seed=3)
+    no_edge.reset()
+    for i, e in enumerate(no_edge.episodes):
+        ref_ep = sample_episode(plain(plain_cfg.randomization), plain(plain_cfg.env),
+                                stream(3, i, "train"))
+        assert all(np.array_equal(getattr(e, k), getattr(ref_ep, k)) for k in TARGETS)
+        assert e.total_mass != bat.episodes[i].total_mass

@@ -31,6 +31,7 @@ class BatchedLandingEnv(LandingEnvBase):
         super().__init__(cfg, num_envs, seed, purpose, first_stream, device)
         # Plain copies of what each reset reads (see lunar_exp.config.plain).
         self.rand = plain(randomization if randomization is not None else cfg.randomization)
+        self.boundary = E.training_boundary(cfg, purpose)
         self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
         compiled = build_model(cfg)
         self.index, self.layout, self.calibration = compiled.index, compiled.layout, compiled.calibration
@@ -82,7 +83,7 @@ class BatchedLandingEnv(LandingEnvBase):
         for k, i in enumerate(rows):
             m = self.models[i]
             ep = E.start_episode(m, d, self.index, self.calibration, self.rand, self._env_cfg,
-                                 self._robot_cfg, self.rngs[i])
+                                 self._robot_cfg, self.rngs[i], self.boundary)
             mujoco.mj_getState(m, d, self.state[i], _STATE)
             sens[k] = d.sensordata
             self.ctrl[i, 0] = d.ctrl

@@ -20,10 +20,11 @@ from lunar_exp.task.landing import LandingLogic, action_size
 
 
 class LandingTask(composer.Task):
-    def __init__(self, cfg, randomization=None):
+    def __init__(self, cfg, randomization=None, boundary=None):
         self._cfg = cfg
         # Plain copies of what each episode start reads (see lunar_exp.config.plain).
         self._rand = plain(randomization if randomization is not None else cfg.randomization)
+        self._boundary = boundary      # sim/episode.training_boundary
         self._env_cfg, self._robot_cfg = plain(cfg.env), plain(cfg.robot)
         self._arena = build_arena(cfg)
         self.set_timesteps(control_timestep=cfg.env.control_timestep,
@@ -68,7 +69,7 @@ class LandingTask(composer.Task):
         c = self.compiled
         self.episode = E.start_episode(physics.model.ptr, physics.data.ptr, c.index,
                                        c.calibration, self._rand, self._env_cfg,
-                                       self._robot_cfg, random_state)
+                                       self._robot_cfg, random_state, self._boundary)
         self.logic.reset(np.array([0]), np.array(physics.data.sensordata)[None], [self.episode])
         self._version += 1
         self.result = None
@@ -112,8 +113,8 @@ def make_composer_env(cfg, randomization=None, seed: int | None = 0, index: int 
                       purpose: str = "train") -> composer.Environment:
     """One composer environment. Its episodes come from the stream (seed, purpose, index) of
     lunar_exp.seeding: env `index` of a batched env with the same seed draws the same ones.
-    seed=None: fresh entropy."""
-    task = LandingTask(cfg, randomization)
+    seed=None: fresh entropy. A training stream draws cfg.train_boundary's boundary episodes."""
+    task = LandingTask(cfg, randomization, E.training_boundary(cfg, purpose))
     rng = np.random.RandomState() if seed is None else seeding.stream(seed, index, purpose)
     # The task counts control steps itself (400 exactly); a float time limit could give 401.
     return composer.Environment(task, time_limit=float("inf"), random_state=rng,

@@ -131,7 +131,8 @@ class ComposerLandingEnv(LandingEnvBase):
     def _open(self):
         from lunar_exp.envs.composer_env import make_composer_env
 
-        self._envs = [make_composer_env(self.cfg, self._randomization, seed=None)
+        self._envs = [make_composer_env(self.cfg, self._randomization, seed=None,
+                                        purpose=self.purpose)
                       for _ in range(self.N)]
         self.tasks = [e.task for e in self._envs]
         self.is_closed = False

@@ -41,6 +41,35 @@ def _draw(spec, rng: np.random.RandomState, size=None):
     raise ValueError(f"unknown distribution {kind!r}; allowed: {DISTRIBUTIONS}")
 
 
+def _draw_edge(spec, width: float, rng: np.random.RandomState, size=None):
+    """A draw within `width` of its range from the low or the high end (equal odds); a fixed
+    target keeps its value (e.g. a test condition's)."""
+    kind = spec["distribution"]
+    if kind == "fixed":
+        return _draw(spec, rng, size)
+    lo, hi = (float(x) for x in spec["range"])
+    high_end = np.asarray(rng.randint(2, size=size), bool)
+    if kind == "uniform":
+        offset = rng.uniform(0.0, width * (hi - lo), size)
+        v = np.where(high_end, hi - offset, lo + offset)
+        return float(v) if size is None else v
+    if kind == "integer":
+        k = max(1, round(width * (hi - lo + 1)))      # the k lowest or the k highest values
+        offset = rng.randint(0, k, size)
+        v = np.where(high_end, int(hi) - offset, int(lo) + offset)
+        return int(v) if size is None else v
+    raise ValueError(f"unknown distribution {kind!r}; allowed: {DISTRIBUTIONS}")
+
+
+def training_boundary(cfg, purpose: str):
+    """The boundary episodes of cfg.train_boundary (plain dict) for a training stream, else
+    None: evaluations (purposes eval, tune) always draw the envelope itself."""
+    b = cfg.get("train_boundary")
+    if purpose != "train" or b is None or not b.share:
+        return None
+    return {"share": float(b.share), "width": float(b.width), "targets": list(b.targets)}
+
+
 @dataclass
 class Episode:
     """Physical parameters of one episode (SI units, angles in degrees)."""
@@ -65,11 +94,18 @@ class Episode:
         return tilt_matrix(self.slope, self.slope_azimuth)
 
 
-def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState) -> Episode:
-    """Draw every randomization target once (fixed order), then the protrusion layout."""
+def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState, boundary=None) -> Episode:
+    """Draw every randomization target once (fixed order), then the protrusion layout. With
+    `boundary` (training_boundary), a share of the episodes then redraws its targets near
+    an end of their ranges: near a vertex of the envelope, where its hardest landings are
+    (ADR's boundary sampling, OpenAI et al. 2019)."""
     v = {}
     for name in TARGETS:
         v[name] = _draw(rand_cfg[name], rng, size=2 if name == "com_offset" else None)
+    if boundary is not None and rng.uniform() < boundary["share"]:
+        for name in boundary["targets"]:
+            v[name] = _draw_edge(rand_cfg[name], boundary["width"], rng,
+                                 size=2 if name == "com_offset" else None)
     v["protrusion_count"] = int(v["protrusion_count"])
     v["jitter_axis"] = rng.uniform(-180.0, 180.0)
     p = env_cfg.protrusions
@@ -125,11 +161,13 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
 
 
 def start_episode(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, calibration: float,
-                  rand, env_cfg, robot_cfg, rng: np.random.RandomState) -> Episode:
-    """The one episode start of every stepper: draw the episode from `rng`, write it into
-    `model`, and put `data` in its contact-consistent initial state (after mj_forward). The
-    stepper then hands data.sensordata to LandingLogic.reset."""
-    ep = sample_episode(rand, env_cfg, rng)
+                  rand, env_cfg, robot_cfg, rng: np.random.RandomState,
+                  boundary=None) -> Episode:
+    """The one episode start of every stepper: draw the episode from `rng` (and `boundary`:
+    training_boundary), write it into `model`, and put `data` in its contact-consistent
+    initial state (after mj_forward). The stepper then hands data.sensordata to
+    LandingLogic.reset."""
+    ep = sample_episode(rand, env_cfg, rng, boundary)
     apply_episode(model, idx, ep, robot_cfg, env_cfg.soil.damping_ratio, calibration)
     place_robot(model, data, idx, ep, robot_cfg)
     return ep
