@@ -34,7 +34,7 @@ import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from learning import train_command  # noqa: E402
+from learning import this_checkout, train_command  # noqa: E402
 
 from lunar_exp import jsonio  # noqa: E402
 from lunar_exp.config import compose  # noqa: E402
@@ -195,6 +195,7 @@ def curves(variants: dict, baselines: dict, png: Path, lim) -> None:
 
 
 def main():
+    this_checkout()
     p = argparse.ArgumentParser()
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--variants", default="paper,end_to_end")

@@ -55,7 +55,20 @@ def train_command(run_dir: Path) -> str:
     return " ".join(["python -m lunar_exp.train", *map(str, shown)])
 
 
+def this_checkout() -> None:
+    """A study trains with `python -m lunar_exp.train` run in ROOT (that checkout's code) and
+    scores in this process: both must be one checkout's lunar_exp (an editable install of
+    another clone or worktree would score with its code, and break when its files change)."""
+    import lunar_exp
+
+    src = Path(lunar_exp.__file__).resolve().parent.parent
+    if src != ROOT:
+        raise SystemExit(f"lunar_exp is imported from {src}, not from this checkout {ROOT}: "
+                         f"run with PYTHONPATH={ROOT}")
+
+
 def main():
+    this_checkout()
     p = argparse.ArgumentParser()
     p.add_argument("--frames", type=int, default=5_000_000)
     p.add_argument("--run-dir", type=Path)
