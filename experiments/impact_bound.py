@@ -18,7 +18,7 @@ For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them)
   what precedes it (the posture, the legs' speed) is all a policy can shape.
 
 Run: python experiments/impact_bound.py [--episodes 64] [--scenario random]
-       [--checkpoint policies/residual_impedance.pt]
+       [--checkpoint policies/residual_rollout32k.pt]
 Writes experiments/results/impact_bound_<scenario>.{json,md}.
 """
 from __future__ import annotations
@@ -82,7 +82,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--scenario", default="random")
-    p.add_argument("--checkpoint", default="policies/residual_impedance.pt")
+    p.add_argument("--checkpoint", default="policies/residual_rollout32k.pt")
     p.add_argument("--onset-ms", type=float, default=10.0)
     args = p.parse_args()
 
