@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import ROOT, policy_episodes, write_result
+from common import ROOT, policy_episodes, policy_overrides, write_result
 
 from lunar_exp import jsonio
 
@@ -41,8 +41,7 @@ def scored(cache: dict, key: str, which: str, n: int, purpose: str) -> dict:
     """Score `which` (a checkpoint path or a baseline name) on n episodes of `purpose`, once."""
     tag = f"{key}|{purpose}|{n}"
     if tag not in cache:
-        over = ["policy=checkpoint", f"checkpoint={which}"] if which.endswith(".pt") else [f"policy={which}"]
-        cache[tag] = score(policy_episodes(over, n, seed=0, purpose=purpose))
+        cache[tag] = score(policy_episodes(policy_overrides(which), n, seed=0, purpose=purpose))
     return cache[tag]
 
 

@@ -48,6 +48,14 @@ def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None,
         env.close()
 
 
+def policy_overrides(which: str) -> list[str]:
+    """Evaluate-config overrides selecting `which`: a baseline name or a checkpoint path."""
+    from lunar_exp.evaluate import BASELINES
+
+    return [f"policy={which}"] if which in BASELINES else ["policy=checkpoint",
+                                                           f"checkpoint={which}"]
+
+
 def policy_episodes(overrides: list[str], episodes: int, seed: int,
                     purpose: str = "tune") -> list[dict]:
     """tune_episodes of the policy that evaluate-config `overrides` select (policy=...,

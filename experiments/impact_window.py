@@ -18,18 +18,12 @@ import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from common import write_result
+from common import policy_overrides, write_result
 
 from lunar_exp.config import compose
 
 WINDOWS = ("substep", "control_step")
 EPISODES = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}     # the headline's
-
-
-def policy_overrides(which: str) -> list[str]:
-    if which in ("nominal", "impedance"):
-        return [f"policy={which}"]
-    return ["policy=checkpoint", f"checkpoint={which}"]
 
 
 def score(which: str, scenario: str, window: str, threads: int) -> dict:

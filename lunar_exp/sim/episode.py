@@ -26,6 +26,7 @@ TARGETS = ("total_mass", "inertia_scale", "com_offset", "vertical_velocity",
            "protrusion_count", "friction_angle", "stiffness_modulus", "initial_gap",
            "attitude_jitter")
 DISTRIBUTIONS = ("uniform", "integer", "fixed")
+_SIZES = {"com_offset": 2}     # targets drawn as vectors (x and y); the others are scalars
 
 
 def _draw(spec, rng: np.random.RandomState, size=None):
@@ -45,20 +46,18 @@ def _draw_edge(spec, width: float, rng: np.random.RandomState, size=None):
     """A draw within `width` of its range from the low or the high end (equal odds); a fixed
     target keeps its value (e.g. a test condition's)."""
     kind = spec["distribution"]
-    if kind == "fixed":
-        return _draw(spec, rng, size)
+    if kind not in ("uniform", "integer"):
+        return _draw(spec, rng, size)                 # fixed (or refused there)
     lo, hi = (float(x) for x in spec["range"])
     high_end = np.asarray(rng.randint(2, size=size), bool)
     if kind == "uniform":
         offset = rng.uniform(0.0, width * (hi - lo), size)
         v = np.where(high_end, hi - offset, lo + offset)
         return float(v) if size is None else v
-    if kind == "integer":
-        k = max(1, round(width * (hi - lo + 1)))      # the k lowest or the k highest values
-        offset = rng.randint(0, k, size)
-        v = np.where(high_end, int(hi) - offset, int(lo) + offset)
-        return int(v) if size is None else v
-    raise ValueError(f"unknown distribution {kind!r}; allowed: {DISTRIBUTIONS}")
+    k = max(1, round(width * (hi - lo + 1)))          # the k lowest or the k highest values
+    offset = rng.randint(0, k, size)
+    v = np.where(high_end, int(hi) - offset, int(lo) + offset)
+    return int(v) if size is None else v
 
 
 def training_boundary(cfg, purpose: str):
@@ -101,11 +100,10 @@ def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState, boundary=None)
     (ADR's boundary sampling, OpenAI et al. 2019)."""
     v = {}
     for name in TARGETS:
-        v[name] = _draw(rand_cfg[name], rng, size=2 if name == "com_offset" else None)
+        v[name] = _draw(rand_cfg[name], rng, size=_SIZES.get(name))
     if boundary is not None and rng.uniform() < boundary["share"]:
         for name in boundary["targets"]:
-            v[name] = _draw_edge(rand_cfg[name], boundary["width"], rng,
-                                 size=2 if name == "com_offset" else None)
+            v[name] = _draw_edge(rand_cfg[name], boundary["width"], rng, size=_SIZES.get(name))
     v["protrusion_count"] = int(v["protrusion_count"])
     v["jitter_axis"] = rng.uniform(-180.0, 180.0)
     p = env_cfg.protrusions
