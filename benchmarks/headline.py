@@ -126,8 +126,8 @@ def eval_dir(name: str, scenario: str, over: list[str]) -> Path:
 
 def score(scenario: str, over: list[str], d: Path) -> None:
     """Write eval.json of one policy on one scenario into d (the cache dir of its selection)."""
-    cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0"],
-                  config_name="evaluate")
+    cfg = compose([*over, f"scenario={scenario}", f"episodes={SCENARIOS[scenario]}", "seed=0",
+                   "media=false"], config_name="evaluate")
     evaluate(cfg, d)
 
 

@@ -9,6 +9,8 @@ policy: checkpoint            # checkpoint | nominal (zero residual: the nominal
 checkpoint: null
 episodes: 32
 export: false                 # also write the actor as TorchScript (actor.pt)
+media: true                   # episode 0 re-run for its accelerations PNG (and with video=true the
+                              # videos); false: eval.json and eval.md only (sweeps, studies)
 compare: null                 # with video=true: nominal, impedance or a second checkpoint, beside the
                               # policy on the same episodes
 hydra:

@@ -32,7 +32,7 @@ def score(which: str, scenario: str, window: str, threads: int) -> dict:
 
     cfg = compose([*policy_overrides(which), f"scenario={scenario}",
                    f"episodes={EPISODES[scenario]}", "seed=0", f"task.impact_window={window}",
-                   f"threads={threads}"], config_name="evaluate")
+                   f"threads={threads}", "media=false"], config_name="evaluate")
     with tempfile.TemporaryDirectory() as d:
         result = evaluate(cfg, Path(d))
     return peak_summary(result["episodes"], cfg.task.limits)

@@ -127,7 +127,7 @@ def evaluate(cfg, out_dir: Path) -> dict:
               "summary": summary, "episodes": episodes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    extra = media(cfg, policy, desc, rand, out_dir, episodes[0])
+    extra = media(cfg, policy, desc, rand, out_dir, episodes[0]) if cfg.media else ""
     write_new(out_dir / "eval.json", jsonio.dumps(result, indent=2))
     write_new(out_dir / "eval.md", markdown(result) + extra)
     if cfg.export and cfg.policy == "checkpoint":
@@ -182,6 +182,10 @@ def check(cfg) -> None:
     check_policy(cfg)
     if not isinstance(cfg.episodes, int) or not 1 <= cfg.episodes <= 100_000:
         raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, 100000]")
+    if not isinstance(cfg.media, bool):
+        raise ConfigError(f"media={cfg.media}: must be true or false")
+    if cfg.video.enabled and not cfg.media:
+        raise ConfigError("media=false: no videos either; video=true needs media=true")
     if cfg.compare is not None:
         if not cfg.video.enabled:
             raise ConfigError(f"compare={cfg.compare}: shown beside the policy in the videos; "

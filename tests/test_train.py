@@ -141,9 +141,17 @@ def test_evaluate_writes_metrics_for_checkpoint_and_nominal(trained, tmp_path):
             assert k in saved["summary"], k
         assert "episode-peak linear acc" in (out / "eval.md").read_text()
         assert result["scenario"] == "tc1"
+        assert (out / "accelerations.png").is_file() and "Episode 0 over time" in \
+            (out / "eval.md").read_text()
         evaluate(ecfg, out)                                   # a second run keeps the first
         assert (out / "eval.json").is_file() and (out / "eval.1.json").is_file()
     assert (tmp_path / "checkpoint" / "actor.pt").is_file()
+    # media=false: the same scores, no re-run episode and no PNG
+    bare = evaluate(compose(["+experiment=smoke", "scenario=tc1", "policy=nominal", "episodes=2",
+                             "media=false"], config_name="evaluate"), tmp_path / "bare")
+    assert bare["summary"] == result["summary"]
+    assert not list((tmp_path / "bare").glob("*.png"))
+    assert "Episode 0 over time" not in (tmp_path / "bare" / "eval.md").read_text()
 
 
 def test_exported_actor_matches(trained, tmp_path):

@@ -187,6 +187,10 @@ def test_evaluate_video_keys(monkeypatch):
     ev = lambda *o: compose(["policy=nominal", *o], config_name="evaluate")   # noqa: E731
     with pytest.raises(ConfigError, match="compare=nominal: .* needs video=true"):
         check(ev("compare=nominal"))
+    with pytest.raises(ConfigError, match="media=false: no videos either"):
+        check(ev("video.enabled=true", "media=false"))
+    with pytest.raises(ConfigError, match="media=maybe: must be true or false"):
+        check(ev("media=maybe"))
     with pytest.raises(ConfigError, match="compare=nope.pt: no such checkpoint file"):
         check(ev("video.enabled=true", "compare=nope.pt"))
     with pytest.raises(ConfigError, match="video.episodes=3: more than the episodes=2"):
