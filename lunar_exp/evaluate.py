@@ -137,8 +137,11 @@ def evaluate(cfg, out_dir: Path) -> dict:
 
         from lunar_exp.rl.checkpoint import meaning_overrides
 
+        from lunar_exp.task.observations import layout_of
+
         export_actor(policy, new_path(out_dir / "actor.pt"),
-                     meaning_overrides(OmegaConf.to_container(cfg, resolve=True)))
+                     meaning_overrides(OmegaConf.to_container(cfg, resolve=True)),
+                     layout_of(cfg.task.observation))
     print(markdown(result))
     print(f"results in {out_dir} (eval.json: summary and every episode; eval.md: this table)")
     return result

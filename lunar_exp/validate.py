@@ -352,6 +352,14 @@ def validate(cfg, config_name: str | None = None) -> None:
     if task.observation.frame not in ("terrain", "world"):
         raise ConfigError(f"task.observation.frame={task.observation.frame!r}: allowed "
                           "['terrain', 'world']")
+    extra = task.observation.get("extra", None)
+    if extra is not None and not OmegaConf.is_list(extra):
+        raise ConfigError(f"task.observation.extra={extra!r}: a list of terms, e.g. [accelerometer]")
+    from lunar_exp.task.observations import layout_of
+    try:
+        layout_of(task.observation)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
     try:
         RewardFunction(cfg.reward, ct)
     except ValueError as e:

@@ -137,3 +137,27 @@ def test_boundary_episodes_are_training_draws_at_the_envelope_s_ends(make_cfg):
                                 stream(3, i, "train"))
         assert all(np.array_equal(getattr(e, k), getattr(ref_ep, k)) for k in TARGETS)
         assert e.total_mass != bat.episodes[i].total_mass
+
+
+def test_the_accelerometer_term_adds_the_imu_after_the_paper_s_observation(make_cfg):
+    """task.observation.extra=[accelerometer]: both steppers read it alike, the paper's terms
+    keep their slices and values, and with the foot forces it shows the mass (sum F = m |f|
+    while the feet brake the body)."""
+    extra = make_cfg("task.observation.extra=[accelerometer]")
+    paper = BatchedLandingEnv(make_cfg(), 3, seed=5)
+    bat, ref = BatchedLandingEnv(extra, 3, seed=5), ComposerLandingEnv(extra, 3, seed=5)
+    assert bat.observation_layout["accelerometer"] == slice(46, 49)
+    tp, tb, tr = paper.reset(), bat.reset(), ref.reset()
+    zero = torch.zeros(3, 12)
+    for t in range(30):
+        tp, tb = paper.step(tp.set("action", zero))["next"], bat.step(tb.set("action", zero))["next"]
+        tr = ref.step(tr.set("action", zero))["next"]
+        torch.testing.assert_close(tb["observation"], tr["observation"], rtol=0, atol=0)
+        assert torch.equal(tb["observation"][:, :46], tp["observation"])
+        if t == 0:                       # falling freely: the accelerometer reads (almost) 0
+            assert (tb["accelerometer"].norm(dim=-1) < 0.3).all()
+    assert (tb["foot_contact"].sum(-1) == 4).all()
+    mass = tb["foot_force"].sum(-1) / (tb["accelerometer"] * tb["support_dir"]).sum(-1)
+    drawn = torch.tensor([e.total_mass for e in bat.episodes], dtype=mass.dtype)
+    torch.testing.assert_close(mass, drawn, rtol=0.05, atol=0)
+    assert len(set(drawn.tolist())) == 3

@@ -24,6 +24,9 @@ SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total
 BAD_TRAIN = [
     (["seed=-1"], "seed"), (["seed=4294967296"], "seed"), (["seed=1.5"], "seed"),
     (["seed=abc"], "seed"), (["threads=0"], "threads"), (["device=banana"], "device"),
+    (["task.observation.extra=[gyro]"], "task.observation.extra: unknown terms ['gyro']"),
+    (["task.observation.extra=[accelerometer,accelerometer]"], "task.observation.extra"),
+    (["task.observation.extra=accelerometer"], "task.observation.extra"),
     (["algo.activation=swish"], "algo.activation"), (["algo.critic_inputs=oracle"], "algo.critic_inputs"), (["algo.hidden=[0]"], "algo.hidden"),
     (["algo.hidden=[]"], "algo.hidden"), (["algo.lr=-1"], "algo.lr"), (["algo.lr=nan"], "algo.lr"),
     (["algo.gamma=1.5"], "algo.gamma"), (["algo.epochs=0"], "algo.epochs"),
@@ -190,6 +193,7 @@ def test_evaluate_and_resume_refuse_a_bad_checkpoint_file(monkeypatch, capsys, t
 
 MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),
            (["task.observation.frame=world"], "task.observation.frame"),
+           (["task.observation.extra=[accelerometer]"], "task.observation.extra"),
            (["task.action.scale_deg=5"], "task.action.scale_deg"),
            (["task.action.residual=false"], "task.action.residual"),
            (["task.action.base=nominal"], "task.action.base"),
@@ -224,6 +228,35 @@ def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, chec
     ckpt_io.load(tmp_path / "old.pt", compose(["task.action.base=nominal"]))
     with pytest.raises(ckpt_io.CheckpointError, match="task.action.base=nominal"):
         ckpt_io.load(tmp_path / "old.pt", compose(based))
+
+
+def test_a_policy_with_the_accelerometer_trains_evaluates_and_carries_its_layout(tmp_path):
+    from omegaconf import OmegaConf
+
+    from lunar_exp.envs.factory import make_env
+    from lunar_exp.rl.policies import checkpoint_policy, evaluate_policy
+
+    extra = ["task.observation.extra=[accelerometer]"]
+    run(compose([*SMOKE, *extra]), tmp_path / "imu", progress=False)
+    path = tmp_path / "imu" / "checkpoints" / "final.pt"
+    ck = ckpt_io.load(path, compose(extra))
+    assert list(ck["observations"])[-1] == "accelerometer" and ck["observations"]["accelerometer"] == 3
+    with pytest.raises(ckpt_io.CheckpointError, match=r"task.observation.extra=\['accelerometer'\]"):
+        ckpt_io.load(path, compose([]))
+    # what an evaluation rebuilds the env with: the overrides give the layout back
+    over = ckpt_io.meaning_overrides(OmegaConf.to_container(compose([*SMOKE, *extra]), resolve=True))
+    cfg = compose([*SMOKE, *over])
+    assert list(cfg.task.observation.extra) == ["accelerometer"]
+    _, policy, _ = checkpoint_policy(path, cfg)
+    eps = evaluate_policy(make_env(cfg, 2, seed=0, purpose="eval"), policy, 2,
+                          int(cfg.env.episode_steps))
+    assert len(eps) == 2
+    # a checkpoint whose recorded layout is not what its config selects is refused
+    bad = torch.load(path, weights_only=True)
+    bad["config"]["task"]["observation"]["extra"] = []
+    torch.save(bad, tmp_path / "bad.pt")
+    with pytest.raises(ckpt_io.CheckpointError, match="trained on observations"):
+        ckpt_io.load(tmp_path / "bad.pt")
 
 
 BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoint"),

@@ -119,7 +119,8 @@ def test_observation_table_layout_and_nan_guard():
     c = O.ObservationContext(geo=geo, sig=sig, joint_dev=np.zeros((B, 12)),
                              contact=np.array([[True, False, True, False]] * B),
                              step_force=np.full((B, 4), 50.0), peak_lin_acc=np.array([1.7, 2.5]),
-                             peak_ang_acc=np.zeros(B))
+                             peak_ang_acc=np.zeros(B),
+                             specific_force=np.array([[1.0, 0.0, 1.62], [0.0, 0.0, 0.0]]))
     obs = O.observe(c)
     named = O.split(obs)
     assert obs.dtype == np.float32 and obs.shape == (B, O.SIZE)
@@ -130,6 +131,17 @@ def test_observation_table_layout_and_nan_guard():
     geo.clearance = np.array([0.3, np.nan])
     with pytest.raises(FloatingPointError, match="non-finite observation 'clearance'"):
         O.observe(c)
+    # extras come after the paper's terms; the accelerometer reads the world specific force in
+    # the body frame (R^T f: a body turned 90 deg about z sees world x as its -y)
+    imu = O.ObservationLayout(("accelerometer",))
+    assert imu.size == O.SIZE + 3 and {k: imu.slices[k] for k in O.LAYOUT} == O.LAYOUT
+    geo.clearance = np.array([0.3, 0.2])
+    geo.rot = np.tile([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], (B, 1, 1))
+    obs = imu.observe(c)
+    assert obs[0, imu.slices["accelerometer"]].tolist() == pytest.approx([0.0, -1.0, 1.62])
+    assert np.array_equal(obs[:, :O.SIZE], O.observe(c))
+    with pytest.raises(ValueError, match=r"task.observation.extra: unknown terms \['gyro'\]"):
+        O.ObservationLayout(("gyro",))
 
 
 def test_episode_metrics_accumulate_across_calls_and_reset_per_env():

@@ -30,11 +30,12 @@ class LandingTask(composer.Task):
         self.set_timesteps(control_timestep=cfg.env.control_timestep,
                            physics_timestep=cfg.env.physics_timestep)
         self.compiled = self.logic = self.result = self.episode = None
-        self._obs_key, self._obs = None, np.zeros((1, O.SIZE), np.float32)
+        layout = O.layout_of(cfg.task.observation)
+        self._obs_key, self._obs = None, np.zeros((1, layout.size), np.float32)
         self._version = 0            # bumped by every episode start and step of the task state
         self._task_observables = {
             name: observable.Generic(lambda physics, s=s: self._observe(physics)[0, s])
-            for name, s in O.LAYOUT.items()}
+            for name, s in layout.slices.items()}
         for obs in self._task_observables.values():
             obs.enabled = True
 
@@ -54,7 +55,7 @@ class LandingTask(composer.Task):
         self.logic = LandingLogic(self._cfg, self.compiled.layout, batch=1)
 
     def _observe(self, physics) -> np.ndarray:
-        """(1, SIZE) observations of the current physics state; composer probes observables
+        """(1, size) observations of the current physics state; composer probes observables
         for their shapes before the first episode, when they read zeros."""
         if self.episode is None:
             return self._obs

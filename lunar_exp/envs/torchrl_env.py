@@ -1,7 +1,8 @@
 """TorchRL environments over the landing MDP.
 
 Contract (both steppers, batch size [num_envs]):
-  observation      (N, observations.SIZE) float32, the policy's input; its named slices
+  observation      (N, size) float32, the policy's input (task.observation's layout,
+                   task/observations.ObservationLayout); its named slices
                    (`observation_layout`) are also entries of their own: clearance, ...
   reward           (N, 1) float32, the weighted sum of the reward terms
   reward_terms     (N, len(reward_term_names)) float32, each weighted term of the step
@@ -40,7 +41,6 @@ def terms_array(terms: dict, names) -> np.ndarray:
 class LandingEnvBase(EnvBase):
     """Specs and packing shared by the composer and the batched stepper."""
 
-    observation_layout = O.LAYOUT
     diagnostic_names = DIAGNOSTIC_NAMES
 
     def __init__(self, cfg, num_envs: int, seed: int | None, purpose: str, first_stream: int,
@@ -49,11 +49,19 @@ class LandingEnvBase(EnvBase):
         self.cfg, self.N, self.purpose, self.first_stream = cfg, num_envs, purpose, first_stream
         self.rngs = None
         self._seed = seed
+        self.obs_layout = O.layout_of(cfg.task.observation)
+
+    @property
+    def observation_layout(self) -> dict[str, slice]:
+        """The named slices of the flat "observation" (task.observation.extra's after the
+        paper's)."""
+        return self.obs_layout.slices
 
     def _make_specs(self, term_names):
         b = self.batch_size
-        obs = {k: Unbounded(shape=(*b, n), dtype=torch.float32) for k, n in O.OBSERVATIONS.items()}
-        obs["observation"] = Unbounded(shape=(*b, O.SIZE), dtype=torch.float32)
+        layout = self.obs_layout
+        obs = {k: Unbounded(shape=(*b, n), dtype=torch.float32) for k, n in layout.sizes.items()}
+        obs["observation"] = Unbounded(shape=(*b, layout.size), dtype=torch.float32)
         obs["reward_terms"] = Unbounded(shape=(*b, len(term_names)), dtype=torch.float32)
         obs["diagnostics"] = Unbounded(shape=(*b, len(DIAGNOSTIC_NAMES)), dtype=torch.float32)
         # the critic's extra inputs (task/landing.CRITIC_STATE), never the policy's
@@ -88,7 +96,7 @@ class LandingEnvBase(EnvBase):
         """numpy batch (N, ...) -> a TensorDict shaped like the specs."""
         n = self.N
         flat = torch.as_tensor(obs)
-        out = {"observation": flat, **O.split(flat)}
+        out = {"observation": flat, **self.obs_layout.split(flat)}
         out["reward_terms"] = torch.as_tensor(terms_array(terms, self.reward_term_names)) \
             if terms is not None else torch.zeros(n, len(self.reward_term_names))
         out["diagnostics"] = torch.as_tensor(diagnostics_array(info)) if info is not None \
@@ -162,14 +170,15 @@ class ComposerLandingEnv(LandingEnvBase):
 
     def _flat(self, ts) -> np.ndarray:
         return np.concatenate([np.asarray(ts.observation[k], np.float32).reshape(-1)
-                               for k in O.LAYOUT])
+                               for k in self.obs_layout.slices])
 
     def _reset(self, tensordict=None, **kwargs):
         if self._envs is None:       # reopened: the streams go on where they were, as batched
             self._open()
             self._sync_streams()
         rows = self._reset_rows_of(tensordict, self.N)
-        obs = np.zeros((self.N, O.SIZE), np.float32) if self._obs is None else self._obs.copy()
+        size = self.obs_layout.size
+        obs = np.zeros((self.N, size), np.float32) if self._obs is None else self._obs.copy()
         for i in rows:
             obs[i] = self._flat(self._envs[i].reset())
         self._obs = obs
@@ -179,7 +188,7 @@ class ComposerLandingEnv(LandingEnvBase):
         if self._envs is None:
             raise RuntimeError("ComposerLandingEnv: closed; call reset() to reopen it")
         action = tensordict["action"].detach().cpu().numpy().astype(np.float64)
-        obs = np.empty((self.N, O.SIZE), np.float32)
+        obs = np.empty((self.N, self.obs_layout.size), np.float32)
         results = []
         for i, env in enumerate(self._envs):
             obs[i] = self._flat(env.step(action[i]))

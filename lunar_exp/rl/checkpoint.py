@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 
-from lunar_exp.task.observations import OBSERVATIONS
+from lunar_exp.task.observations import layout_of
 
 # 2: {"algorithm", "state"}; 1 (read as PPO): "actor", "critic", "optimizer" at the top.
 FORMAT = 2
@@ -22,10 +22,12 @@ READABLE = (1, 2)
 # What gives a policy's numbers their meaning besides the robot: a checkpoint is refused under
 # other values of these (observation frame and contact threshold, action mapping, timing).
 MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
+           "task.observation.extra",
            "task.action.residual", "task.action.scale_deg", "task.action.base",
            "task.action.space", "env.control_timestep", "env.physics_timestep")
 # The value a checkpoint from before a key existed was trained with.
-MEANING_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints"}
+MEANING_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints",
+                    "task.observation.extra": []}
 GAIN_RANGES = ("stiffness_factor", "damping_factor", "extension_range")   # task.action.gains
 
 
@@ -98,7 +100,7 @@ def save(path, *, cfg, algorithm, frames: int, iteration: int, extra=None,
         "iteration": int(iteration),
         "config": OmegaConf.to_container(cfg, resolve=True),
         "git_revision": revision or git_revision(),
-        "observations": dict(OBSERVATIONS),
+        "observations": layout_of(cfg.task.observation).sizes,
         "robot_signature": robot_signature(cfg),
         "extra": extra or {},
     }, path)
@@ -121,9 +123,10 @@ def load(path, cfg=None) -> dict:
     if ckpt["format"] == 1:
         state = {k: ckpt.pop(k) for k in ("actor", "critic", "optimizer")}
         ckpt.update(algorithm="ppo", state=state)
-    if ckpt["observations"] != dict(OBSERVATIONS):
+    ours = layout_of(ckpt["config"].get("task", {}).get("observation", {})).sizes
+    if ckpt["observations"] != ours:
         raise CheckpointError(f"checkpoint {path}: trained on observations {ckpt['observations']}, "
-                              f"this code has {dict(OBSERVATIONS)}")
+                              f"this code has {ours} for its config")
     if ckpt["algorithm"] != ckpt["config"].get("algo", {}).get("name"):
         raise CheckpointError(f"checkpoint {path}: algorithm {ckpt['algorithm']!r} does not match "
                               f"its config's algo.name")

@@ -17,10 +17,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lunar_exp.envs.batched import BatchedLandingEnv
 from lunar_exp.envs.torchrl_env import DIAGNOSTIC_NAMES, diagnostics_array, terms_array
-from lunar_exp.task import observations as O
 from lunar_exp.task.landing import CRITIC_STATE
-
-_INPUTS = ("observation", *O.LAYOUT)
 
 
 class CollectionInterrupted(Exception):
@@ -48,7 +45,8 @@ class BatchedCollector:
         self.exploration_type = exploration_type
         self.interrupt = interrupt
         self.in_keys, self.out_keys = list(policy.in_keys), list(policy.out_keys)
-        unknown = [k for k in self.in_keys if k not in _INPUTS]
+        self.layout = env.obs_layout
+        unknown = [k for k in self.in_keys if k != "observation" and k not in self.layout.slices]
         if unknown:
             raise ValueError(f"policy in_keys {unknown} are not observations of the env")
         self.term_names = list(env.reward_term_names)
@@ -76,10 +74,11 @@ class BatchedCollector:
         def f(*shape, dtype=np.float32):
             return np.empty((N, T, *shape), dtype=dtype)
 
-        nxt = dict(observation=f(O.SIZE), reward=f(1), terminated=f(1, dtype=bool),
+        size = self.layout.size
+        nxt = dict(observation=f(size), reward=f(1), terminated=f(1, dtype=bool),
                    truncated=f(1, dtype=bool), reward_terms=f(len(self.term_names)),
                    diagnostics=f(len(DIAGNOSTIC_NAMES)), critic_state=f(len(CRITIC_STATE)))
-        return f(O.SIZE), f(len(CRITIC_STATE)), nxt
+        return f(size), f(len(CRITIC_STATE)), nxt
 
     def rollout(self, steps: int, until_all_done: bool = False) -> TensorDict:
         """The next `steps` steps of every env, [N, steps]; with until_all_done, it stops early
@@ -102,7 +101,7 @@ class BatchedCollector:
             obs_buf[:, t] = self._obs
             critic_buf[:, t] = self._critic
             flat = torch.from_numpy(self._obs)
-            named = {"observation": flat, **O.split(flat)}
+            named = {"observation": flat, **self.layout.split(flat)}
             result = module(*(named[k] for k in self.in_keys))
             result = result if isinstance(result, tuple) else (result,)
             if outs is None:
@@ -137,10 +136,10 @@ class BatchedCollector:
             traj = traj[:, :T]
         tensors = {k: torch.from_numpy(v) for k, v in nxt.items()}
         tensors["done"] = tensors["terminated"] | tensors["truncated"]
-        tensors.update(O.split(tensors["observation"]))
+        tensors.update(self.layout.split(tensors["observation"]))
         root_obs = torch.from_numpy(obs_buf)
         false = torch.zeros(N, T, 1, dtype=torch.bool)
-        root = {"observation": root_obs, **O.split(root_obs), **outs,
+        root = {"observation": root_obs, **self.layout.split(root_obs), **outs,
                 "critic_state": torch.from_numpy(critic_buf),
                 "done": false, "terminated": false.clone(), "truncated": false.clone(),
                 "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}

@@ -34,21 +34,21 @@ class DeterministicActor(nn.Module):
         return torch.tanh(self.net(x))
 
 
-def export_actor(actor, path: Path, env_overrides=()) -> Path:
+def export_actor(actor, path: Path, env_overrides=(), layout: O.ObservationLayout = O.PAPER) -> Path:
     """env_overrides (rl.checkpoint.meaning_overrides): what the actions mean, stored in the
     layout; on task.action.base=impedance the file is the residual alone, to be added to the
     controller's action with those gains, and on task.action.space=gains its output is the
     per-leg gain modulation (lunar_exp.rl.impedance.GainModulation)."""
     # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
     # Every op is batch-agnostic, so the trace serves any batch size.
-    example = torch.zeros(2, O.SIZE)
+    example = torch.zeros(2, layout.size)
     module = torch.jit.trace(DeterministicActor(actor).eval(), example)
     action_size = int(module(example).shape[-1])
-    layout = {"observations": [[k, n] for k, n in O.OBSERVATIONS.items()], "action_size": action_size,
-              "action_bounds": [-1.0, 1.0], "env_overrides": list(env_overrides)}
+    meta = {"observations": [[k, n] for k, n in layout.sizes.items()], "action_size": action_size,
+            "action_bounds": [-1.0, 1.0], "env_overrides": list(env_overrides)}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.jit.save(module, str(tmp), _extra_files={"layout.json": json.dumps(layout)})
+    torch.jit.save(module, str(tmp), _extra_files={"layout.json": json.dumps(meta)})
     tmp.replace(path)
     return path

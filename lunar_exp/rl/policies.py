@@ -32,7 +32,8 @@ def checkpoint_policy(path, cfg=None):
     from lunar_exp.task.landing import action_size
 
     config = OmegaConf.create(ck["config"])
-    algo = make_algorithm(config.algo, O.SIZE, "cpu", action_size(config))
+    algo = make_algorithm(config.algo, O.layout_of(config.task.observation).size, "cpu",
+                          action_size(config))
     algo.load_state_dict(ck["state"], with_optimizer=False)
     return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
 

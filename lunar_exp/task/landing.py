@@ -77,7 +77,7 @@ def split_phases(touched: np.ndarray, v_n: np.ndarray, rest_velocity: float = 0.
 
 @dataclass
 class StepResult:
-    obs: np.ndarray          # (B, observations.SIZE) float32, layout observations.LAYOUT
+    obs: np.ndarray          # (B, size) float32, in the task's observations.ObservationLayout
     reward: np.ndarray
     terms: dict
     terminated: np.ndarray
@@ -162,6 +162,7 @@ class LandingLogic:
         self.episode_params = np.zeros((batch, len(CRITIC_EPISODE)))
         self.action_map = action_map(cfg)
         self.action_size = action_size(cfg)
+        self.obs_layout = O.layout_of(cfg.task.observation)
         self._alloc()
 
     # ---- state -------------------------------------------------------------------------
@@ -180,7 +181,8 @@ class LandingLogic:
         self.phase = np.zeros(B, dtype=np.int64)
         self.min_clearance = np.full(B, np.inf)
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
-        self.last_obs = np.zeros((B, O.SIZE), dtype=np.float32)   # what action_map reads
+        self.step_specific_force = np.zeros((B, 3))   # mean accelerometer reading, world
+        self.last_obs = np.zeros((B, self.obs_layout.size), dtype=np.float32)   # action_map's
         self._mapped = None       # (action, applied action) of this step's joint_targets
 
     def applied_action(self, action: np.ndarray) -> np.ndarray:
@@ -228,6 +230,7 @@ class LandingLogic:
         self.episode_params[rows] = episode_parameters(episodes)
         sig = extract(self.layout, sensordata[:, None], self.gravity)
         self.step_force[rows] = sig.foot_force[:, 0]
+        self.step_specific_force[rows] = self._specific_force(sig)
         geo = self._geometry(sig, rows)
         self.min_clearance[rows] = geo.clearance
         return self._observe(sig, geo, rows)
@@ -254,14 +257,20 @@ class LandingLogic:
     def _contact(self, sig: Signals) -> np.ndarray:
         return sig.foot_force[:, -1] > self.task_cfg.observation.contact_force_threshold
 
+    def _specific_force(self, sig: Signals) -> np.ndarray:
+        """(B, 3) the mean over the reading's substeps of what an accelerometer on the body
+        reads: a - g (world frame), 0 in free fall, +g up at rest."""
+        return sig.lin_acc.mean(1) + np.array([0.0, 0.0, self.gravity])
+
     def _observe(self, sig: Signals, geo: G.Geometry, rows) -> np.ndarray:
         if self.task_cfg.observation.frame == "world":
             # Ablation: the same quantities in the world frame (no terrain awareness).
             geo = G.world_geometry(geo, sig.pos, sig.lin_vel, self.body_size)
-        obs = O.observe(O.ObservationContext(
+        obs = self.obs_layout.observe(O.ObservationContext(
             geo=geo, sig=sig, joint_dev=sig.joint_pos - self.q_nom, contact=self._contact(sig),
             step_force=self.step_force[rows], peak_lin_acc=self.peak_lin[rows],
-            peak_ang_acc=self.peak_ang[rows]))
+            peak_ang_acc=self.peak_ang[rows],
+            specific_force=self.step_specific_force[rows]))
         self.last_obs[rows] = obs
         return obs
 
@@ -302,6 +311,7 @@ class LandingLogic:
         growth_lin, growth_ang = new_lin - self.peak_lin, new_ang - self.peak_ang
         self.peak_lin, self.peak_ang = new_lin, new_ang
         self.step_force = sig.foot_force.mean(1)
+        self.step_specific_force = self._specific_force(sig)
         self._touchdown(sig, geo)
 
         cause = failure_cause(TerminationContext(sig, geo, step_lin, step_ang), self.limits)

@@ -1,8 +1,11 @@
 """The policy's observation (paper 6.2.1) as registered terms: name, size, function.
 
-The observation is one flat float32 vector per env, the terms concatenated in table order;
-`LAYOUT` names its slices, and the network's input size is `SIZE`. To add an observation, add
-one row to `TERMS` (checkpoints record the layout and refuse another one).
+The observation is one flat float32 vector per env, the terms concatenated in table order:
+the paper's TERMS, then the EXTRA terms that `task.observation.extra` names (ours, off by
+default), in the order listed. An `ObservationLayout` names the slices; `PAPER` is the paper's
+layout (LAYOUT, SIZE, OBSERVATIONS, split: its parts), and since extras come after, every
+paper term sits at the same slice in any layout. To add an observation, add one row to TERMS
+or EXTRA (checkpoints record the layout and refuse another one).
 """
 from __future__ import annotations
 
@@ -26,6 +29,8 @@ class ObservationContext:
     step_force: np.ndarray     # (B, 4) mean foot normal force over the last control step, N
     peak_lin_acc: np.ndarray   # (B,) episode peaks so far
     peak_ang_acc: np.ndarray
+    specific_force: np.ndarray  # (B, 3) mean over the last control step of what an
+                                # accelerometer reads (a - g, world), m/s^2
 
 
 @dataclass(frozen=True)
@@ -50,31 +55,58 @@ TERMS = (
     ObservationTerm("peak_acc", 2, lambda c: np.stack([c.peak_lin_acc, c.peak_ang_acc], -1)),
 )
 
-OBSERVATIONS = {t.name: t.size for t in TERMS}           # name -> size, in layout order
-LAYOUT: dict[str, slice] = {}
-_start = 0
-for _t in TERMS:
-    LAYOUT[_t.name] = slice(_start, _start + _t.size)
-    _start += _t.size
-SIZE = _start
-del _start, _t
+# Ours, beyond the paper's list (task.observation.extra; docs/formulation.md "Observation").
+EXTRA = {t.name: t for t in (
+    # the body's IMU accelerometer, body frame, mean over the last control step: with the foot
+    # forces it shows the mass once the feet push (sum F = m |f|), which nothing else does
+    ObservationTerm("accelerometer", 3,
+                    lambda c: np.einsum("bji,bj->bi", c.geo.rot, c.specific_force)),
+)}
 
 
-def observe(ctx: ObservationContext) -> np.ndarray:
-    """(B, SIZE) float32. A non-finite value is an error: the physics guard should have ended
-    the episode before any observation could be NaN."""
-    B = ctx.geo.v_n.shape[0]
-    out = np.empty((B, SIZE), dtype=np.float32)
-    for t in TERMS:
-        out[:, LAYOUT[t.name]] = t.fn(ctx)
-    if not np.isfinite(out).all():
-        bad = next(k for k, s in LAYOUT.items() if not np.isfinite(out[:, s]).all())
-        raise FloatingPointError(
-            f"non-finite observation {bad!r}: the physics guard should have ended this "
-            "episode; check env.divergence_velocity and the contact parameters")
-    return out
+class ObservationLayout:
+    """The terms of one observation, their slices and the flat size."""
+
+    def __init__(self, extra=()):
+        unknown = [k for k in extra if k not in EXTRA]
+        if unknown:
+            raise ValueError(f"task.observation.extra: unknown terms {unknown}; known {list(EXTRA)}")
+        if len(set(extra)) != len(extra):
+            raise ValueError(f"task.observation.extra: {list(extra)} names a term twice")
+        self.extra = tuple(extra)
+        self.terms = TERMS + tuple(EXTRA[k] for k in self.extra)
+        self.sizes = {t.name: t.size for t in self.terms}        # name -> size, in order
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for t in self.terms:
+            self.slices[t.name] = slice(start, start + t.size)
+            start += t.size
+        self.size = start
+
+    def observe(self, ctx: ObservationContext) -> np.ndarray:
+        """(B, size) float32. A non-finite value is an error: the physics guard should have
+        ended the episode before any observation could be NaN."""
+        B = ctx.geo.v_n.shape[0]
+        out = np.empty((B, self.size), dtype=np.float32)
+        for t in self.terms:
+            out[:, self.slices[t.name]] = t.fn(ctx)
+        if not np.isfinite(out).all():
+            bad = next(k for k, s in self.slices.items() if not np.isfinite(out[:, s]).all())
+            raise FloatingPointError(
+                f"non-finite observation {bad!r}: the physics guard should have ended this "
+                "episode; check env.divergence_velocity and the contact parameters")
+        return out
+
+    def split(self, flat):
+        """Flat observations (..., size), numpy or torch -> {name: view (..., size)}."""
+        return {k: flat[..., s] for k, s in self.slices.items()}
 
 
-def split(flat):
-    """Flat observations (..., SIZE), numpy or torch -> {name: view (..., size)}."""
-    return {k: flat[..., s] for k, s in LAYOUT.items()}
+def layout_of(observation_cfg) -> ObservationLayout:
+    """The layout a config's task.observation selects."""
+    return ObservationLayout(tuple(observation_cfg.get("extra", None) or ()))
+
+
+PAPER = ObservationLayout()
+OBSERVATIONS, LAYOUT, SIZE = PAPER.sizes, PAPER.slices, PAPER.size
+observe, split = PAPER.observe, PAPER.split
