@@ -32,7 +32,7 @@ observation:
   contact_force_threshold: 1.0            # N, a foot is in contact above this normal force
   extra: []                               # ours, after the paper's terms: [accelerometer] adds
                                           # the body IMU's mean reading over the last control
-                                          # step (docs/formulation.md "Observation")
+                                          # step (docs/formulation.md "Observations")
 action:                                   # policy output a in [-1, 1]^12 (paper section 5.1)
   residual: true                          # target = nominal + scale * a; false: a spans the range
   base: impedance                         # impedance (ours, by evidence: docs/formulation.md

@@ -55,10 +55,11 @@ TERMS = (
     ObservationTerm("peak_acc", 2, lambda c: np.stack([c.peak_lin_acc, c.peak_ang_acc], -1)),
 )
 
-# Ours, beyond the paper's list (task.observation.extra; docs/formulation.md "Observation").
+# Ours, beyond the paper's list (task.observation.extra; docs/formulation.md "Observations").
 EXTRA = {t.name: t for t in (
     # the body's IMU accelerometer, body frame, mean over the last control step: with the foot
-    # forces it shows the mass once the feet push (sum F = m |f|), which nothing else does
+    # forces it shows the mass once the feet push (their normal forces sum to m f.n), which no
+    # paper term does
     ObservationTerm("accelerometer", 3,
                     lambda c: np.einsum("bji,bj->bi", c.geo.rot, c.specific_force)),
 )}
