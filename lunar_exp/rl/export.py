@@ -38,7 +38,8 @@ def export_actor(actor, path: Path, env_overrides=(), layout: O.ObservationLayou
     """env_overrides (rl.checkpoint.meaning_overrides): what the actions mean, stored in the
     layout; on task.action.base=impedance the file is the residual alone, to be added to the
     controller's action with those gains, and on task.action.space=gains its output is the
-    per-leg gain modulation (lunar_exp.rl.impedance.GainModulation)."""
+    per-leg gain modulation (lunar_exp.rl.impedance.GainModulation). layout: the observation
+    the actor reads (its config's task.observation: observations.layout_of), recorded too."""
     # Traced, not scripted: torchrl's MLP takes *inputs, which TorchScript cannot compile.
     # Every op is batch-agnostic, so the trace serves any batch size.
     example = torch.zeros(2, layout.size)
