@@ -36,10 +36,11 @@ from multiprocessing import get_context
 import numpy as np
 import torch
 from common import RESULTS, ROOT, write_result
-from oracle import END, FAMILIES, KNOTS, controller_cfg, median_interval, to_gains, to_offsets
+from oracle import FAMILIES, controller_cfg, median_interval
 from tensordict.nn import TensorDictModule
 
 from lunar_exp import jsonio
+from lunar_exp.rl.impedance import ContactClock
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.task import observations as O
 from lunar_exp.task.metrics import MARGIN
@@ -48,43 +49,28 @@ from lunar_exp.task.metrics import MARGIN
 class Switched(TensorDictModule):
     """`before` until `delay` control steps after each env's first foot contact, `after` from
     then on (delay None: `after` throughout). Both are called every step (a schedule's clock
-    runs on). restart() before each batch of episodes."""
+    runs on). One batch of episodes per instance."""
 
     def __init__(self, before, after, delay: int | None):
         super().__init__(self.act, in_keys=[OBS_KEY], out_keys=["action"])
         self.before, self.after, self.delay = before, after, delay
-        self.restart()
-
-    def restart(self) -> None:
-        self.step, self.touchdown = 0, None
+        self.clock = ContactClock()
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         a0, a1 = self.before(obs), self.after(obs)
-        touched = O.split(obs)["foot_contact"].amax(-1) > 0
-        if self.touchdown is None:
-            self.touchdown = torch.full(touched.shape, -1, dtype=torch.long)
-        first = (self.touchdown < 0) & touched
-        self.touchdown = torch.where(first, torch.full_like(self.touchdown, self.step),
-                                     self.touchdown)
-        switched = (self.touchdown >= 0) & (self.step - self.touchdown >= self.delay) \
-            if self.delay is not None else torch.ones_like(touched)
-        self.step += 1
-        return torch.where(switched[:, None], a1, a0)
+        since = self.clock(O.split(obs)["foot_contact"].amax(-1) > 0)     # -1 before contact
+        if self.delay is None:
+            return a1
+        return torch.where((since >= self.delay)[:, None], a1, a0)
 
 
 def switched_policy(family: str, cfg, points: np.ndarray, delay: int | None) -> Switched:
     """The tuned law, then the family's `points` (P, dim), one per env."""
-    from lunar_exp.rl.impedance import ImpedancePolicy, ScheduledOffsets
+    from lunar_exp.rl.impedance import ImpedancePolicy
 
-    tuned = ImpedancePolicy(cfg, cfg.controller)
-    if family == "gains":
-        after = ImpedancePolicy(cfg, cfg.controller)
-        after.set_gains(to_gains(points))
-        return Switched(tuned.act, after.act, delay)
-    sched = ScheduledOffsets(ImpedancePolicy(cfg, cfg.controller), KNOTS, END,
-                             float(cfg.env.control_timestep))
-    sched.set_offsets(to_offsets(points))
-    return Switched(tuned.act, sched.act, delay)
+    oracle = FAMILIES[family](cfg)
+    oracle.set(points)
+    return Switched(ImpedancePolicy(cfg, cfg.controller).act, oracle.policy.act, delay)
 
 
 def late_episode(family: str, index: int, centre: list, delays: list, population: int,
@@ -167,7 +153,8 @@ def main():
             print(f"episode {r['index']}: tuned {hoods[r['index']]['tuned']['median_peak_lin']:.2f}; "
                   f"{got} ({time.time() - t0:.0f} s)", flush=True)
 
-    lim = controller_cfg().task.limits
+    cfg = controller_cfg()
+    lim = cfg.task.limits
     tuned = np.array([h["tuned"]["median_peak_lin"] for h in hoods])
     rows = {"tuned (oracle.py)": {"lin": tuned,
                                   "success": np.array([h["tuned"]["success"] for h in hoods])},
@@ -187,7 +174,7 @@ def main():
                          "over_tuned": float(np.median(ratio)),
                          "over_tuned_ci95": median_interval(ratio),
                          "share_at_least_25pct_below": float(np.mean(ratio <= 1 - MARGIN))}
-    dt_ms = 1e3 * float(controller_cfg().env.control_timestep)
+    dt_ms = 1e3 * float(cfg.env.control_timestep)
     result = {"setup": {**setup, "delays": delays, "control_step_ms": dt_ms,
                         "source": str(source.relative_to(ROOT))},
               "summary": summary, "episodes": [store[str(k)] for k in range(n)]}

@@ -28,7 +28,7 @@ import json
 
 import numpy as np
 from common import RESULTS, tune_episodes, write_result
-from oracle import END, KNOTS, OFFSET_RANGE, Schedule, controller_cfg, median_interval, to_offsets
+from oracle import KNOTS, OFFSET_RANGE, Schedule, controller_cfg, median_interval
 from scheduled_gains import FEATURES, features, first_observations
 
 from lunar_exp.sim import names as N
@@ -46,15 +46,12 @@ def leg_heights(obs: np.ndarray, hips: np.ndarray) -> np.ndarray:
 def land(cfg, first_knot_u: np.ndarray) -> list[dict]:
     """Episodes 0..B-1 (evaluation stream) of the tuned law with env b's legs lengthened by the
     first knot u (B, 4) in the schedule's unit cube (0.5: none), the later knots at zero."""
-    from lunar_exp.rl.impedance import ImpedancePolicy, ScheduledOffsets
-
     B = len(first_knot_u)
     u = np.full((B, 4, len(KNOTS)), 0.5)
     u[:, :, 0] = first_knot_u
-    policy = ScheduledOffsets(ImpedancePolicy(cfg, cfg.controller), KNOTS, END,
-                              float(cfg.env.control_timestep))
-    policy.set_offsets(to_offsets(u.reshape(B, -1)))
-    return tune_episodes(cfg, policy, B, 0, purpose="eval")
+    schedule = Schedule(cfg)
+    schedule.set(u.reshape(B, -1))
+    return tune_episodes(cfg, schedule.policy, B, 0, purpose="eval")
 
 
 def main():

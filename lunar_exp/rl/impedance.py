@@ -144,6 +144,28 @@ class ImpedancePolicy(TensorDictModule):
         return action.clamp(-1.0, 1.0)
 
 
+class ContactClock:
+    """Control steps since each env's first foot contact of the current episodes: call once per
+    control step with that step's contact (B,) bool -> (B,) long, -1 before the first contact.
+    restart() before each batch of episodes."""
+
+    def __init__(self):
+        self.restart()
+
+    def restart(self) -> None:
+        self.step, self.touchdown = 0, None
+
+    def __call__(self, touched: torch.Tensor) -> torch.Tensor:
+        if self.touchdown is None:
+            self.touchdown = torch.full(touched.shape, -1, dtype=torch.long)
+        first = (self.touchdown < 0) & touched
+        self.touchdown = torch.where(first, torch.full_like(self.touchdown, self.step),
+                                     self.touchdown)
+        since = torch.where(self.touchdown < 0, -1, self.step - self.touchdown)
+        self.step += 1
+        return since
+
+
 class ScheduledOffsets(TensorDictModule):
     """`base` (an ImpedancePolicy) plus a time-varying leg-length offset per leg and env: each
     leg's target lengthened by e(tau) m, piecewise linear over `knots` (s after that env's first
@@ -159,6 +181,7 @@ class ScheduledOffsets(TensorDictModule):
         self.base = base
         self.times = torch.tensor([*knots, end], dtype=torch.float32)
         self.dt = control_dt
+        self.clock = ContactClock()
         self.set_offsets(np.zeros((1, len(N.LEGS), len(knots))))
 
     def set_offsets(self, offsets) -> None:
@@ -169,18 +192,12 @@ class ScheduledOffsets(TensorDictModule):
             raise ValueError(f"offsets: shape {tuple(e.shape)}, expected "
                              f"(envs, {len(N.LEGS)}, {len(self.times) - 1})")
         self.values = torch.cat([e, torch.zeros_like(e[..., :1])], -1)     # (B, 4, K + 1)
-        self.step, self.touchdown = 0, None
+        self.clock.restart()
 
     def offset(self, touched: torch.Tensor) -> torch.Tensor:
         """touched (B,) bool, this step's contact -> each leg's offset (B, 4), m."""
-        if self.touchdown is None:
-            self.touchdown = torch.full(touched.shape, -1, dtype=torch.long)
-        first = (self.touchdown < 0) & touched
-        self.touchdown = torch.where(first, torch.full_like(self.touchdown, self.step),
-                                     self.touchdown)
-        since = torch.where(self.touchdown < 0, 0, self.step - self.touchdown)   # steps, >= 0
+        since = self.clock(touched).clamp(min=0)          # steps; the first knot before contact
         tau = (since * self.dt).float()
-        self.step += 1
         t = self.times
         j = (torch.searchsorted(t, tau, right=True) - 1).clamp(0, len(t) - 2)       # (B,)
         w = ((tau - t[j]) / (t[j + 1] - t[j])).clamp(0.0, 1.0)[:, None]
