@@ -5,8 +5,8 @@ defaults:
   - task: paper
   - randomization: paper
   - reward: peak_led            # the paper's table with our scalings (docs/formulation.md
-                                # "Residual base and peak-led scaling"); reward=paper: as scaled
-                                # before. After randomization: an ablation may override it
+                                # "Peak-led scaling"); reward=paper: the table without
+                                # them. After randomization: an ablation may override it
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
   - video: default            # rendering of landings (evaluate video=true, eval.video_every)
@@ -34,7 +34,7 @@ eval:
                               # sweep scores the same fixed episodes (lunar_exp/seeding.py)
   stream: tune                # tune: the periodic evaluation (and best.pt, chosen by it) scores
                               # validation episodes, the ones baselines are tuned on, never the
-                              # ones lunar_exp.evaluate scores | eval: those (runs before it)
+                              # ones lunar_exp.evaluate scores | eval: those (results older than this key)
 checkpoint:
   every: 2                    # iterations between periodic checkpoints
 wandb:

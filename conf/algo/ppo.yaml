@@ -6,7 +6,7 @@ activation: elu
 num_envs: 16                # parallel envs
 rollout_length: 2048        # the table's rollout length: steps per env per update (SB3's n_steps,
                             # whose PPO arguments the table lists): 2048 x 16 envs = 32,768 frames
-                            # per update (docs/formulation.md "Rollout length"; 2048 in all before)
+                            # per update (docs/formulation.md "Rollout length")
 minibatch_size: 2048        # batch size (16 minibatches per epoch)
 epochs: 5                   # epochs per update
 gamma: 0.99
@@ -22,10 +22,10 @@ entropy_coef: 0.0
 value_coef: 0.5
 max_grad_norm: 0.5
 lr: 3.0e-4                  # not in the paper: SB3's default, whose other defaults the table keeps;
-                            # measured against 1e-4 (docs/formulation.md "Rollout length")
+                            # measured against 1e-4 and 1e-3 (docs/studies/rollout_length.md)
 lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
 total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps (19 updates), 22-24 min
-                            # on 2 CPU cores beside other jobs (issue 14's budget: a seed in <= 30 min,
+                            # on 2 CPU cores beside other jobs (the budget: a seed in <= 30 min,
                             # evaluations included)
 critic_inputs: privileged   # privileged (ours, by evidence: docs/formulation.md "Critic inputs"):
                             # the critic also reads the task's state and the episode's parameters

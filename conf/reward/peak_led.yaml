@@ -2,8 +2,8 @@
 # that follows, decide the return (docs/formulation.md "Peak-led scaling"): the acceleration
 # barriers count the excess over the limit in units of the limit (u = 1 at twice the limit,
 # not at the abort) and, past u = 0.5 (1.5 x the limit), rise along their tangent, so every
-# larger peak costs more (the session-7 arm ran with the inherited cap 0.99 flat beyond it:
-# flat above 1.99 x the limit, where the peaks are); the height barrier guards a 5 cm strike
+# larger peak costs more (a cap of 0.99, flat beyond it, would be flat above 1.99 x the limit,
+# where the peaks are: docs/studies/formulation_ablation.md); the height barrier guards a 5 cm strike
 # margin (the success window still needs 0.15 m at rest); torque effort in fractions of the
 # torque limit.
 defaults:

@@ -15,7 +15,7 @@ leg:
   foot_mass: 0.6             # kg (Table 1)
   # Flat circular foot pad on a passive ankle (docs/formulation.md, "Feet"). Not in the paper:
   # the radius sets the area pi r^2 that carries the soil pressure; ankle_height keeps the
-  # leg's reach of the earlier 0.1 m sphere foot.
+  # leg's reach of a 0.1 m sphere foot.
   foot_radius: 0.1986        # m; identified on TC1 (experiments/identify_tc1.py)
   foot_thickness: 0.03       # m
   ankle_height: 0.1          # m, shank tip to sole along the pad's axis

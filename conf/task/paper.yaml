@@ -8,7 +8,7 @@ limits:
 # reads 0); kinematic: |a| of the body (free fall reads g: every landing's peak >= 1.62).
 impact_measure: braking
 # Over what the step peaks are taken: substep (every 2 ms physics step) | control_step (the
-# mean acceleration of each 20 ms control step). docs/formulation.md "Where the peaks come from".
+# mean acceleration of each 20 ms control step). docs/studies/peak_sources.md.
 impact_window: substep
 success:                                  # stability window (success table)
   roll_pitch_deg: 2.0
