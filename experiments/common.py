@@ -1,4 +1,6 @@
-"""Shared by the experiment scripts: policies by name, scenario randomization."""
+"""Shared by the experiment and study scripts: where results go and how they are written
+(with their provenance, lunar_exp.results), policies by name, episodes of a policy, searches,
+sweeps, worker pools."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,14 +13,93 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
 
 
-def write_result(name: str, result: dict, md: list[str]) -> None:
-    """experiments/results/NAME.json (the data) and NAME.md (its table, also printed)."""
-    from lunar_exp import jsonio
+def write_result(name: str, result: dict, md: list[str] | str, out: Path | str = RESULTS,
+                 config=None, command=None, status: str = "current") -> None:
+    """OUT/NAME.json (the data) and OUT/NAME.md (its table, also printed), each with its
+    provenance (lunar_exp.results: the command line, revision, date, config hash, status)."""
+    from lunar_exp.results import provenance, write_json, write_markdown
 
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(jsonio.dumps(result, indent=1))
-    (RESULTS / f"{name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    out = Path(out)
+    prov = provenance(command, config, status)
+    text = md if isinstance(md, str) else "\n".join(md) + "\n"
+    write_json(out / f"{name}.json", result, prov)
+    write_markdown(out / f"{name}.md", text, prov)
+    print(text)
+
+
+def write_json_result(path: Path | str, result: dict, config=None, command=None,
+                      status: str = "current") -> Path:
+    """A JSON-only result (no Markdown beside it) with its provenance."""
+    from lunar_exp.results import provenance, write_json
+
+    return write_json(path, result, provenance(command, config, status))
+
+
+def add_provenance(paths, config=None, command=None, status: str = "current") -> None:
+    """Record provenance in results another writer made (lunar_exp.report's report.json and
+    report.md): JSON under its "provenance" key, Markdown as its first block."""
+    import json
+
+    from lunar_exp.results import provenance, write_json, write_markdown
+
+    prov = provenance(command, config, status)
+    for p in map(Path, paths):
+        if p.suffix == ".json":
+            write_json(p, json.loads(p.read_text()), prov)
+        elif p.suffix == ".md":
+            write_markdown(p, p.read_text(), prov)
+
+
+def executor(workers: int):
+    """A pool of `workers` spawned processes, or with workers <= 1 one that runs each task
+    in this process when it is submitted (same submit / result / context-manager use)."""
+    from concurrent.futures import Future, ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    if workers > 1:
+        return ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+
+    class InProcess:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return None
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            return None
+
+        def submit(self, fn, *args, **kwargs):
+            f = Future()
+            try:
+                f.set_result(fn(*args, **kwargs))
+            except Exception as e:  # noqa: BLE001 - handed to the caller by result()
+                f.set_exception(e)
+            return f
+
+    return InProcess()
+
+
+def train_command(run_dir: Path) -> str:
+    """The command line that trained run_dir, from Hydra's record of its overrides."""
+    from omegaconf import OmegaConf
+
+    f = run_dir / ".hydra" / "overrides.yaml"
+    overrides = OmegaConf.load(f) if f.is_file() else []
+    shown = [o for o in overrides if not str(o).startswith("hydra.")]
+    return " ".join(["python -m lunar_exp.train", *map(str, shown)])
+
+
+def this_checkout() -> None:
+    """A study trains with `python -m lunar_exp.train` run in ROOT (that checkout's code) and
+    scores in this process: both must be one checkout's lunar_exp (an editable install of
+    another clone or worktree would score with its code, and break when its files change)."""
+    import lunar_exp
+
+    src = Path(lunar_exp.__file__).resolve().parent.parent
+    if src != ROOT:
+        raise SystemExit(f"lunar_exp is imported from {src}, not from this checkout {ROOT}: "
+                         f"run with PYTHONPATH={ROOT}")
 
 
 def policies(checkpoint: str | None) -> dict:

@@ -20,11 +20,12 @@ values; 4 s). Search in the unit box of the bounds: the conf's start, an earlier
 stance and a Latin hypercube of starts, then Nelder-Mead from the best four (the loss has
 several basins).
 
-Run:  python experiments/identify_tc1.py --evals 640 --out DIR        (stage 1, ~12 min)
-      python experiments/identify_tc1.py --refine-from DIR/identification_tc1.json \
+Run:  python -m experiments.identify_tc1 --evals 640 --out DIR        (stage 1, ~12 min)
+      python -m experiments.identify_tc1 --refine-from DIR/identification_tc1.json \
              --evals 300 --out experiments/results                    (stage 2, ~6 min)
       (about 1.2 s per evaluation on one core of this machine)
-Writes identification_tc1.json (fitted values, loss, every evaluation's loss) and prints the
+Writes identification_tc1.json (fitted values, loss, every evaluation's loss; its provenance,
+lunar_exp.results) and prints the
 conf lines; conf/robot/paper.yaml and conf/env/paper.yaml carry the result, and
 tests/test_identification.py checks that they match the JSON.
 """
@@ -37,9 +38,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import ROOT, latin_hypercube, nelder_mead
+from experiments.common import ROOT, latin_hypercube, nelder_mead, write_json_result
 
-from lunar_exp import jsonio
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
@@ -133,7 +133,7 @@ def from_unit(u: np.ndarray) -> dict:
     return {k: round(lo + x * (hi - lo), 4) for x, (k, (lo, hi, _)) in zip(u, UNKNOWNS.items())}
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--evals", type=int, default=600, help="evaluations in all")
     p.add_argument("--starts", type=int, default=64, help="Latin-hypercube starting points")
@@ -141,7 +141,7 @@ def main():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--refine-from", help="stage 2: refine the best of an earlier run's JSON")
     p.add_argument("--out", default=str(ROOT / "experiments" / "results"))
-    args = p.parse_args()
+    args = p.parse_args(argv)
     hw = targets()
     history = []
     t0 = time.time()
@@ -187,7 +187,7 @@ def main():
         earlier = np.array([(EARLIER_FIT[k] - lo) / (hi - lo) for k, (lo, hi, _) in UNKNOWNS.items()])
         starts = sorted(((objective(u), i, u) for i, u in enumerate([first, earlier, *lhs])),
                         key=lambda t: t[:2])
-        per_start = max(1, (args.evals - len(history)) // args.refine)
+        per_start = max(1, (args.evals - len(history)) // max(1, args.refine))
         for _, _, u in starts[:args.refine]:
             refine(u, per_start)
     best = min(history, key=lambda h: h["loss"])
@@ -206,9 +206,9 @@ def main():
                       "loss": best["loss"]}],
         "history": [h["loss"] for h in history],
     }
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "identification_tc1.json").write_text(jsonio.dumps(result, indent=1) + "\n")
+    result = {"question": "The unknowns the paper does not give, identified on its test "
+                          "condition 1", **result}
+    write_json_result(Path(args.out) / "identification_tc1.json", result)
     for k, v in result["fitted"].items():
         print(f"{k}: {v}")
     for t in result["targets"]:

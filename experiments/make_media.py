@@ -3,7 +3,7 @@ posture (left) beside a checkpoint (right), as a small GIF (conf/video `gif`: re
 first seconds) and an MP4 of the whole episode (conf/video, slow motion around the first
 touchdown). Headless: needs an OpenGL backend (MUJOCO_GL=egl works on a CPU through Mesa).
 
-Run: python experiments/make_media.py --checkpoint PATH [--scenario tc3] [--out docs/media]
+Run: python -m experiments.make_media --checkpoint PATH [--scenario tc3] [--out docs/media]
 Writes OUT/<scenario>_nominal_vs_learned.gif and .mp4 (replacing earlier ones: the README
 links these names)."""
 from __future__ import annotations
@@ -12,19 +12,19 @@ import argparse
 import sys
 from pathlib import Path
 
-from common import ROOT
+from experiments.common import ROOT
 
 from lunar_exp.config import compose
 from lunar_exp.validate import ConfigError, validate
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--checkpoint", required=True, help="the learned policy (right)")
     p.add_argument("--scenario", default="tc3")
     p.add_argument("--episode", type=int, default=0, help="evaluation episode index")
     p.add_argument("--out", default=str(ROOT / "docs" / "media"))
-    args = p.parse_args()
+    args = p.parse_args(argv)
     from lunar_exp.evaluate import check_policy
     from lunar_exp.video import gl
 

@@ -8,9 +8,11 @@ touchdown gap of conf/env and conf/robot, the values identified on TC1) with the
 mass, velocities and slope, recorded whole (8 s: no success end, no acceleration abort).
 TC1 is the identification condition (experiments/identify_tc1.py); TC2 and TC3 are held out.
 
-Run: python experiments/test_conditions.py --policy nominal --out experiments/results
-     python experiments/test_conditions.py --policy checkpoint --checkpoint PATH --out DIR
-Writes DIR/test_conditions.md and DIR/test_conditions.json; the JSON's "deviation_pct" maps
+Run: python -m experiments.test_conditions --policy nominal --out experiments/results
+     python -m experiments.test_conditions --policy checkpoint --checkpoint PATH --out DIR
+     [--scenarios tc1,tc2,tc3] [--max-steps N: a shorter recording, for a smoke test]
+Writes DIR/test_conditions.md and DIR/test_conditions.json (each with its provenance,
+lunar_exp.results); the JSON's "deviation_pct" maps
 tc1|tc2|tc3 -> hip_roll|hip_pitch|knee_pitch -> speed|torque -> {"leg1": %, "max": %}.
 """
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lunar_exp import jsonio
+from experiments.common import write_result
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
@@ -43,7 +45,8 @@ def load(policy: str, checkpoint: str | None):
     return load_policy(compose(over, config_name="evaluate"))[0]
 
 
-def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
+def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
+        max_steps: int | None = None) -> tuple[str, dict]:
     parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
              "One deterministic episode per condition (randomization=none with the condition's "
              "mass, velocities and slope; seed %d; the whole 8 s: no success end, no acceleration abort). Legs 1-4 of the paper are our fl, fr, rl, rr. "
@@ -53,10 +56,11 @@ def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
              "the paper's attitude is the rig's absolute orientation, ours is relative to the "
              "world.\n" % seed]
     out = {"policy": policy_name, "deviation_pct": {}, "conditions": {}}
-    for sc in SCENARIOS:
+    for sc in scenarios:
         cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE]),
                             policy_name)
-        rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed)
+        rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed,
+                             max_steps=max_steps)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
         parts.append(T.tables_markdown(rec, sc, policy_name))
         cmp = T.comparison(rec, sc)
@@ -73,21 +77,23 @@ def run(policy_name: str, policy, seed: int = 0) -> tuple[str, dict]:
     return "\n".join(parts), out
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--policy", choices=("nominal", "impedance", "checkpoint"), default="nominal")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
-    args = p.parse_args()
+    p.add_argument("--scenarios", default=",".join(SCENARIOS))
+    p.add_argument("--max-steps", type=int, help="record at most N control steps (default: all)")
+    args = p.parse_args(argv)
     if args.policy == "checkpoint" and not args.checkpoint:
         p.error("--policy checkpoint needs --checkpoint PATH")
-    md, data = run(args.policy, load(args.policy, args.checkpoint), args.seed)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "test_conditions.md").write_text(md)
-    (out / "test_conditions.json").write_text(jsonio.dumps(data, indent=1) + "\n")
-    print(md)
+    scenarios = args.scenarios.split(",")
+    if set(scenarios) - set(SCENARIOS):
+        p.error(f"--scenarios: of {', '.join(SCENARIOS)}")
+    md, data = run(args.policy, load(args.policy, args.checkpoint), args.seed, scenarios,
+                   args.max_steps)
+    write_result("test_conditions", data, md, out=args.out)
 
 
 if __name__ == "__main__":

@@ -7,8 +7,9 @@ Objective (lower is better), over the episodes, with the task's limits:
 the episode-peak linear acceleration first (the paper's criterion), the angular one as a
 tie-breaker, a failed landing worth four limits.
 
-Run: python experiments/tune_impedance.py [--evals 100] [--starts 32] [--episodes 32]
-Writes experiments/results/impedance_tuning.json; the gains go into conf/controller/impedance.yaml
+Run: python -m experiments.tune_impedance [--evals 100] [--starts 32] [--episodes 32] [--out PATH]
+Writes experiments/results/impedance_tuning.json (with its provenance, lunar_exp.results); the
+gains go into conf/controller/impedance.yaml
 (tests/test_impedance.py checks that the two agree).
 """
 from __future__ import annotations
@@ -18,9 +19,9 @@ import json
 import time
 
 import numpy as np
-from common import RESULTS, latin_hypercube, nelder_mead, tune_episodes
+from experiments.common import (RESULTS, latin_hypercube, nelder_mead, tune_episodes,
+                                write_json_result)
 
-from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
 from lunar_exp.evaluate import policy_config
@@ -54,7 +55,7 @@ def score(episodes: list[dict], cfg) -> dict:
             "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang))}
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--evals", type=int, default=100, help="evaluations in all")
     p.add_argument("--starts", type=int, default=32, help="Latin-hypercube points")
@@ -62,7 +63,7 @@ def main():
     p.add_argument("--episodes", type=int, default=32, help="envelope episodes per evaluation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(RESULTS / "impedance_tuning.json"))
-    args = p.parse_args()
+    args = p.parse_args(argv)
     cfg = policy_config(compose(["policy=impedance", "scenario=random"], config_name="evaluate"))
     rand = scenario_randomization(cfg)
     policy = ImpedancePolicy(cfg, cfg.controller)
@@ -90,11 +91,12 @@ def main():
     nominal = evaluate(gains_of(identity))
     points = [identity, *latin_hypercube(args.starts, len(BOUNDS), np.random.default_rng(args.seed))]
     ranked = sorted(((objective(u), i, u) for i, u in enumerate(points)), key=lambda t: t[:2])
-    per_start = max(1, (args.evals - len(history)) // args.refine)
+    per_start = max(1, (args.evals - len(history)) // max(1, args.refine))
     for _, _, u in ranked[:args.refine]:
         nelder_mead(objective, u, per_start)
     best = min(history, key=lambda h: h["objective"])
     result = {
+        "question": "The classical baseline's gains, tuned over the randomized envelope",
         "objective": "mean(peak_lin)/lin_limit + 0.25 mean(peak_ang)/ang_limit + 4 (1 - success)",
         "episodes": {"scenario": "random", "count": args.episodes, "seed": args.seed,
                      "purpose": "tune"},
@@ -103,8 +105,7 @@ def main():
         "bounds": BOUNDS, "nominal": nominal, "best": best,
         "history": [{"objective": round(h["objective"], 4), **h["gains"]} for h in history],
     }
-    with open(args.out, "w") as f:
-        f.write(jsonio.dumps(result, indent=2))
+    write_json_result(args.out, result, config=cfg)
     print(json.dumps({"nominal": nominal, "best": best}, indent=2))
 
 

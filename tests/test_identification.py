@@ -2,19 +2,16 @@
 the values it fitted."""
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from experiments import identify_tc1 as ident
 from lunar_exp.config import compose
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "experiments"))
-import identify_tc1 as ident  # noqa: E402
-
 RESULT = ROOT / "experiments" / "results" / "identification_tc1.json"
 
 
@@ -49,3 +46,13 @@ def test_gear_ratio_and_loss():
     moving = {**ident.scaled(exact, g), "rest_speed": 0.05}
     assert ident.loss(moving, hw) == pytest.approx(math.log(10) ** 2)
     assert np.isfinite(ident.loss(weak, hw))
+
+
+def test_the_identification_runs_end_to_end(tmp_path):
+    """A smoke run: the conf's start and the earlier fit's, no hypercube and no
+    refinement; the JSON carries the fit and its provenance."""
+    ident.main(["--evals", "1", "--starts", "0", "--refine", "0", "--out", str(tmp_path)])
+    result = json.loads((tmp_path / "identification_tc1.json").read_text())
+    assert set(result["fitted"]) == set(ident.UNKNOWNS) | {"robot.gear_ratio"}
+    assert result["search"]["evaluations"] == 2
+    assert result["provenance"]["status"] == "current"

@@ -238,35 +238,3 @@ def test_the_baselines_run_about_the_nominal_posture_whatever_the_base():
     gains = compose(["policy=impedance", "task.action.base=impedance", "task.action.space=gains"],
                     config_name="evaluate")
     assert policy_config(gains).task.action.space == "joints"
-
-
-def test_a_schedule_offsets_each_leg_from_its_first_contact(cfg):
-    """ScheduledOffsets: no offset is the law itself; an offset follows its knots in the time
-    since that env's first contact (the first knot's value before it, zero from `end` on) and
-    lengthens only its leg, as the law's extension would."""
-    from lunar_exp.rl.impedance import ScheduledOffsets
-
-    dt, knots, end = 0.02, (0.0, 0.04, 0.1), 0.2
-    base = ImpedancePolicy(cfg, IDENTITY)                    # acts 0: the offset alone shows
-    sched = ScheduledOffsets(base, knots, end, dt)
-    rng = np.random.default_rng(3)
-    obs = [_obs(rng, n=2, contact=0.0) for _ in range(3)] + [_obs(rng, n=2) for _ in range(10)]
-    for o in obs:
-        assert torch.equal(sched.act(o), base.act(o))
-    e = np.zeros((2, 4, 3))
-    e[0, 1] = [0.01, 0.02, -0.01]                   # env 0, leg 1
-    e[1, 3] = [0.0, 0.03, 0.0]                      # env 1, leg 3
-    sched.set_offsets(e)
-    obs[1][1, O.LAYOUT["foot_contact"]] = 1.0         # env 1 touches at step 1, env 0 at step 3
-    ext = base.ext.reshape(4, 2) / base.authority
-    s = torch.tensor(_pitch_slots()).reshape(4, 2)
-    for k, o in enumerate(obs):
-        a = sched.act(o)
-        for env, leg, touch in ((0, 1, 3), (1, 3, 1)):
-            tau = max(k - touch, 0) * dt
-            want = np.interp(tau, [*knots, end], [*e[env, leg], 0.0])
-            torch.testing.assert_close(a[env, s[leg]], ext[leg] * want, rtol=1e-5, atol=1e-6)
-            others = [i for i in range(4) if i != leg]
-            assert torch.all(a[env, s[others]] == 0)
-    with pytest.raises(ValueError, match="offsets"):
-        sched.set_offsets(np.zeros((2, 4, 4)))

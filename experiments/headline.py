@@ -1,4 +1,4 @@
-"""The headline result (issue 14): the paper's residual policy, trained by the default command
+"""The headline result: the paper's residual policy, trained by the default command
 over independent seeds, against the nominal posture, the classical impedance controller and
 the end-to-end variant, on the same fixed episodes.
 
@@ -7,18 +7,21 @@ Trains `python -m lunar_exp.train seed=S [reward=end_to_end]` into runs/headline
 (chosen by the run on validation episodes; --checkpoint final: final.pt) and both baselines
 on 256 episodes of the randomized envelope and 64 of each of tc1-tc3 (evaluation stream
 seed 0: the same episodes for every policy), and writes
-benchmarks/results/headline.{json,md,png}: per scenario the success rate, the median and the
-share within the limits of the episode peaks, mean +- std over seeds, and the issue's checks.
+benchmarks/results/headline.{json,md,png} (JSON and Markdown with their provenance,
+lunar_exp.results): per scenario the success rate, the median and the share within the limits
+of the episode peaks, mean +- std over seeds, and the checks against the targets.
 
 With --ship NAME, the paper variant's best seed (lowest median envelope peak among those that
 land at least MIN_SUCCESS of the episodes) goes to policies/NAME.pt as a policy checkpoint
 (no optimizer state).
 
-Usage: python benchmarks/headline.py [--seeds 0,1,2] [--variants paper,end_to_end]
+Usage: python -m experiments.headline [--seeds 0,1,2] [--variants paper,end_to_end]
        [--parallel 2] [--train-only | --no-train] [--ship NAME] [--name headline]
-       [--checkpoint best|final] [extra train overrides ...]
+       [--checkpoint best|final] [--out DIR] [extra train overrides ...]
 --name keeps a variation of the study apart (e.g. `--name frames_1200k algo.total_frames=1200000`):
-its runs go to runs/<name>, its results to benchmarks/results/<name>.{json,md,png}.
+its runs go to runs/<name>, its results to benchmarks/results/<name>.{json,md,png} (--out: another
+folder). The current headline, which the README's table is generated from
+(`python -m lunar_exp.results --readme`), is lunar_exp.results.HEADLINE.
 """
 from __future__ import annotations
 
@@ -34,20 +37,17 @@ import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from learning import this_checkout, train_command  # noqa: E402
-
-from lunar_exp import jsonio  # noqa: E402
+from experiments.common import ROOT, this_checkout, train_command  # noqa: E402
 from lunar_exp.config import compose  # noqa: E402
 from lunar_exp.evaluate import evaluate  # noqa: E402
 from lunar_exp.report import baseline_rows  # noqa: E402
 from lunar_exp.task.metrics import MARGIN, peak_summary  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results"
 RUNS = ROOT / "runs" / "headline"
 SCENARIOS = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}
 BASELINES = ("nominal", "impedance")
-MIN_SUCCESS = 0.95       # the issue's success target
+MIN_SUCCESS = 0.95       # the success target
 
 
 def run_dir(variant: str, seed: int) -> Path:
@@ -153,7 +153,7 @@ def score_all(overrides: dict, parallel: int) -> dict:
 
 
 def checks(s: dict, baselines: dict) -> dict:
-    """The issue's must-shows for one seed on one scenario."""
+    """The targets' must-shows for one seed on one scenario."""
     ref = min(b["median_peak_lin"] for b in baselines.values())
     return {f"success >= {MIN_SUCCESS}": s["success"] >= MIN_SUCCESS,
             "peak lin <= limit in >= 95 %": s["lin_within"] >= 0.95,
@@ -194,7 +194,7 @@ def curves(variants: dict, baselines: dict, png: Path, lim) -> None:
     plt.close(fig)
 
 
-def main():
+def main(argv=None):
     this_checkout()
     p = argparse.ArgumentParser()
     p.add_argument("--seeds", default="0,1,2")
@@ -207,8 +207,10 @@ def main():
     p.add_argument("--checkpoint", choices=("best", "final"), default="best",
                    help="which checkpoint of each run is scored and shipped: best.pt (chosen by "
                         "the run on validation episodes) or final.pt")
+    p.add_argument("--out", type=Path, default=OUT, help="results folder (default: %(default)s)")
     p.add_argument("extra", nargs="*", help="more train overrides (all runs)")
-    args = p.parse_args()
+    args = p.parse_args(argv)
+    out_dir = args.out
     global RUNS     # run_dir and eval_dir read it: one study per process
     RUNS = ROOT / "runs" / args.name
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -234,7 +236,10 @@ def main():
             overrides[f"{variant}_s{s}"] = ["policy=checkpoint", *variant_overrides(variant),
                                             *meaning, f"checkpoint={scored_checkpoint(d, args.checkpoint)}"]
     evals = score_all(overrides, args.parallel)
-    result = {"scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
+    result = {"question": "The learned residual against the nominal posture and the classical "
+                          "controller, on the same fixed episodes",
+              "checkpoint": args.checkpoint,
+              "scenarios": SCENARIOS, "runs": {}, "baselines": {}, "learned": {}}
     for scenario in SCENARIOS:
         base = {b: peak_summary(evals[b][scenario]["episodes"], lim) for b in BASELINES}
         result["baselines"][scenario] = base
@@ -255,8 +260,8 @@ def main():
     curve_base = {b: {"success": periodic[f"baseline: {b}"]["eval/success_rate"]["mean"],
                       "mean_peak_lin": periodic[f"baseline: {b}"]["eval/peak_lin_acc"]["mean"]}
                   for b in BASELINES}
-    OUT.mkdir(parents=True, exist_ok=True)
-    curves(runs, curve_base, OUT / f"{args.name}.png", lim)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    curves(runs, curve_base, out_dir / f"{args.name}.png", lim)
 
     cols = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
     head = ("| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
@@ -288,8 +293,11 @@ def main():
                                 + ("all checks pass" if not failed else "fails " + "; ".join(failed)))
     training = [f"* `{k}`: `{v['command']}`, {v['frames']} frames, {v['wall_time_min']} min"
                 for k, v in result["runs"].items()]
+    from lunar_exp.results import command_line, provenance, write_json, write_markdown
+
+    command = command_line(None if argv is None else [__file__, *argv])
     md = ("# Headline: the learned residual against the nominal posture and the classical "
-          f"controller\n\n`python benchmarks/headline.py {' '.join(sys.argv[1:])}` (all numbers "
+          f"controller\n\n`{command}` (all numbers "
           "below come from it). "
           "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
@@ -298,7 +306,7 @@ def main():
           "the paper's residual policy on today's default base (`task.action.base`, "
           f"{cfg.task.action.base}); `end_to_end`: `reward=end_to_end` (joint targets over the "
           "whole range, no base).\n\n" + "\n".join(table)
-          + "\n\n## Checks (issue 14), per seed\n\n" + "\n".join(verdicts)
+          + "\n\n## Checks against the targets, per seed\n\n" + "\n".join(verdicts)
           + "\n\n## Reward budget on the envelope (mean per-episode sum of each term)\n\n"
           + "\n".join(budget)
           + "\n\n## Training\n\n" + "\n".join(training)
@@ -315,8 +323,9 @@ def main():
         md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "
                f"`python -m lunar_exp.evaluate checkpoint={shipped.relative_to(ROOT)} "
                "scenario=tc3 episodes=64` reproduces its tc3 row.\n")
-    (OUT / f"{args.name}.json").write_text(jsonio.dumps(result, indent=2))
-    (OUT / f"{args.name}.md").write_text(md)
+    prov = provenance(command, config=compose(list(args.extra)))   # the training config
+    write_json(out_dir / f"{args.name}.json", result, prov, indent=2)
+    write_markdown(out_dir / f"{args.name}.md", md, prov)
     print(md)
 
 

@@ -33,29 +33,29 @@ partly luck. Two measures of it:
   many of the tuned point, on every episode; the ratio of their median peaks is what the
   oracle's point buys once its own luck is averaged out.
 
-Usage: python experiments/oracle.py [--family gains|schedule] [--episodes 64]
+Usage: python -m studies.oracle [--family gains|schedule] [--episodes 64]
        [--population 32] [--generations 8] [--workers 2] [--control-episodes 16]
        [--control-sigma 0.01] [--neighbours 32] [--checkpoint policies/residual_impedance.pt]
-Writes experiments/results/oracle_<family>.{json,md}; finished episodes are cached in
-runs/oracle_<family>/episodes.json, so a stopped study resumes.
+       [--out studies/results] [--runs runs]
+Writes OUT/oracle_<family>.{json,md} (with their provenance); finished episodes are cached in
+RUNS/oracle_<family>/episodes.json, so a stopped study resumes.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 import numpy as np
-from common import ROOT, policy_episodes, write_result
-from tune_impedance import BOUNDS
 
+from experiments.common import executor, policy_episodes, write_result
+from experiments.tune_impedance import BOUNDS
 from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.evaluate import policy_config
 from lunar_exp.rl.impedance import GAINS
 from lunar_exp.task.metrics import MARGIN, peak_summary
+from studies.common import add_output_options
 
 CONTROLLER = ["policy=impedance", "scenario=random", "threads=1"]   # the tuned law's config
 SEARCH = {**BOUNDS, "stiffness_scale": (0.5, 4.0), "extension": (-0.10, 0.10)}
@@ -109,7 +109,8 @@ class Schedule:
     """The tuned controller plus a time-varying leg-length offset per leg."""
 
     def __init__(self, cfg):
-        from lunar_exp.rl.impedance import ImpedancePolicy, ScheduledOffsets
+        from lunar_exp.rl.impedance import ImpedancePolicy
+        from studies.schedule import ScheduledOffsets
 
         base = ImpedancePolicy(cfg, cfg.controller)
         self.policy = ScheduledOffsets(base, KNOTS, END, float(cfg.env.control_timestep))
@@ -262,7 +263,7 @@ def search_episode(family: str, index: int, population: int, generations: int,
             "objective_by_generation": history, **score.family.describe(best_u)}
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--family", choices=sorted(FAMILIES), default="gains")
     p.add_argument("--episodes", type=int, default=64)
@@ -277,11 +278,12 @@ def main():
     p.add_argument("--neighbours", type=int, default=32,
                    help="candidates per neighbourhood (0: none)")
     p.add_argument("--checkpoint", default="policies/residual_impedance.pt",
-                   help="a learned policy scored on the same episodes")
-    args = p.parse_args()
+                   help="a learned policy scored on the same episodes ('': none)")
+    add_output_options(p, runs=True)
+    args = p.parse_args(argv)
     assert tuple(SEARCH) == GAINS
     family = args.family
-    cache_file = ROOT / "runs" / f"oracle_{family}" / "episodes.json"
+    cache_file = args.runs / f"oracle_{family}" / "episodes.json"
     cache_file.parent.mkdir(parents=True, exist_ok=True)
     setup = {k: getattr(args, k) for k in ("population", "generations", "seed")}
     cache = (json.loads(cache_file.read_text()) if cache_file.is_file()
@@ -294,7 +296,7 @@ def main():
         """fn(family, k, *extra(k)) for the episodes k in `keys` not in `store`, `workers` at
         a time, each result cached as it comes."""
         todo = [k for k in keys if str(k) not in store]
-        with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        with executor(args.workers) as pool:
             for fut in [pool.submit(fn, family, k, *extra(k)) for k in todo]:
                 r = fut.result()
                 store[str(r["index"])] = r
@@ -425,7 +427,7 @@ def main():
                "| per episode | " + " | ".join(DRAWN) + " |", "|---|" + "---|" * len(DRAWN)]
         md += [f"| {y} | " + " | ".join(f"{r[d]:+.2f}" for d in DRAWN) + " |"
                for y, r in follows.items()]
-    write_result(f"oracle_{family}", result, md)
+    write_result(f"oracle_{family}", result, md, out=args.out, config=cfg)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 """How soft can a landing be? The stroke bound on the episode peak, and where the measured
-peaks come from (issue 14: "if a target proves physically out of reach, show the bound").
+peaks come from (if a target proves physically out of reach, the bound shows it).
 
 For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them):
 
@@ -17,9 +17,9 @@ For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them)
   peak within a control step or two of it is out of reach of any feedback on the contact;
   what precedes it (the posture, the legs' speed) is all a policy can shape.
 
-Run: python experiments/impact_bound.py [--episodes 64] [--scenario random]
-       [--checkpoint policies/residual_rollout32k.pt]
-Writes experiments/results/impact_bound_<scenario>.{json,md}.
+Run: python -m studies.impact_bound [--episodes 64] [--scenario random]
+       [--checkpoint policies/residual_rollout32k.pt] [--out DIR]
+Writes studies/results/impact_bound_<scenario>.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
@@ -28,10 +28,10 @@ import json
 
 import numpy as np
 
-from common import RESULTS
-
+from experiments.common import write_result
 from lunar_exp.config import compose
 from lunar_exp.sim import names as N
+from studies.common import add_output_options
 
 
 def episode_row(rec, min_clearance: float, onset_substeps: int, substep_s: float) -> dict:
@@ -78,13 +78,14 @@ def summary(rows: list[dict], limit: float, control_ms: float) -> dict:
     return out
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--scenario", default="random")
     p.add_argument("--checkpoint", default="policies/residual_rollout32k.pt")
     p.add_argument("--onset-ms", type=float, default=10.0)
-    args = p.parse_args()
+    add_output_options(p)
+    args = p.parse_args(argv)
 
     from lunar_exp.analysis.record import record_episode
     from lunar_exp.envs.factory import scenario_randomization
@@ -108,10 +109,8 @@ def main():
         result["policies"][desc] = {"summary": summary(rows, limit, control_ms),
                                     "episodes": rows}
         print(desc, json.dumps(result["policies"][desc]["summary"]["peak"]), flush=True)
-    out = RESULTS / f"impact_bound_{args.scenario}"
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
-    out.with_suffix(".md").write_text(markdown(result))
-    print(markdown(result))
+    write_result(f"impact_bound_{args.scenario}", result, markdown(result), out=args.out,
+                 config=cfg)
 
 
 def markdown(result: dict) -> str:

@@ -10,10 +10,10 @@ Rules: final (the last checkpoint); best_return (highest mean return on validati
 objective PPO optimizes); least_peak (lowest median episode-peak linear acceleration among
 the checkpoints with validation success >= --min-success; the highest success if none).
 
-Usage: python experiments/checkpoint_selection.py RUN_DIR [RUN_DIR ...] [--val 64]
-       [--test 256] [--name checkpoint_selection]
-Writes experiments/results/<name>.{json,md}; each checkpoint's scores are cached in
-<run>/selection_cache.json, so a stopped study resumes.
+Usage: python -m studies.checkpoint_selection RUN_DIR [RUN_DIR ...] [--val 64]
+       [--test 256] [--name checkpoint_selection] [--out DIR]
+Writes studies/results/<name>.{json,md} (with their provenance); each checkpoint's scores are
+cached in <run>/selection_cache.json, so a stopped study resumes.
 """
 from __future__ import annotations
 
@@ -22,9 +22,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import ROOT, policy_episodes, policy_overrides, write_result
 
+from experiments.common import ROOT, policy_episodes, policy_overrides, write_result
 from lunar_exp import jsonio
+from studies.common import add_output_options
 
 RULES = ("final", "best_return", "least_peak")
 
@@ -73,14 +74,15 @@ def mean_std(values) -> str:
     return f"{v.mean():.3f} ± {v.std(ddof=1):.3f}" if len(v) > 1 else f"{v[0]:.3f}"
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--val", type=int, default=64, help="validation episodes per checkpoint")
     p.add_argument("--test", type=int, default=256, help="evaluation episodes per pick")
     p.add_argument("--min-success", type=float, default=0.95)
     p.add_argument("--name", default="checkpoint_selection")
-    args = p.parse_args()
+    add_output_options(p)
+    args = p.parse_args(argv)
     result = {"val_episodes": args.val, "test_episodes": args.test, "rules": list(RULES),
               "min_success": args.min_success, "baselines": {}, "runs": {}}
     base_cache: dict = {}
@@ -128,7 +130,7 @@ def main():
     md.append("\nBaselines on validation: " + "; ".join(
         f"{b} {s['tune']['success']:.2f} / {s['tune']['median_peak_lin']:.2f} / "
         f"{s['tune']['return']:.0f}" for b, s in vb.items()))
-    write_result(args.name, result, md)
+    write_result(args.name, result, md, out=args.out)
 
 
 if __name__ == "__main__":

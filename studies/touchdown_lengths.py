@@ -1,6 +1,6 @@
 """Whether the schedule oracle's touchdown leg lengths need foresight.
 
-experiments/late_oracle.py --family schedule showed that most of what the schedule oracle buys
+studies/late_oracle.py --family schedule showed that most of what the schedule oracle buys
 (0.69 of the tuned peak) is gone once it takes over only at the first contact (0.93): what
 matters is each leg's length as it touches down, the schedule's first knot, which the oracle
 chose knowing the episode. Part of what decides it is observable before contact (the slope
@@ -18,22 +18,26 @@ and lands the 192 envelope evaluation episodes 64..255 that the fit never saw, b
 intercept alone (one length for every leg and episode). Read per episode against the tuned
 law on the same episode (median ratio, 95 % bootstrap interval).
 
-Usage: python experiments/touchdown_lengths.py [--ridge 1.0] [--episodes 256]
-Reads experiments/results/oracle_schedule.json; writes experiments/results/touchdown_lengths.{json,md}.
+Usage: python -m studies.touchdown_lengths [--ridge 1.0] [--episodes 256] [--fit-episodes N]
+       [--source PATH] [--out DIR]
+Reads studies/results/oracle_schedule.json (--source; --fit-episodes N: its first N
+episodes); writes OUT/touchdown_lengths.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
-from common import RESULTS, tune_episodes, write_result
-from oracle import KNOTS, OFFSET_RANGE, Schedule, controller_cfg, median_interval
-from scheduled_gains import FEATURES, features, first_observations
 
+from experiments.common import tune_episodes, write_result
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
 from lunar_exp.task.metrics import MARGIN, peak_summary
+from studies.common import RESULTS, add_output_options
+from studies.oracle import KNOTS, OFFSET_RANGE, Schedule, controller_cfg, median_interval
+from studies.scheduled_gains import FEATURES, features, first_observations, relative
 
 
 def leg_heights(obs: np.ndarray, hips: np.ndarray) -> np.ndarray:
@@ -54,13 +58,18 @@ def land(cfg, first_knot_u: np.ndarray) -> list[dict]:
     return tune_episodes(cfg, schedule.policy, B, 0, purpose="eval")
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--ridge", type=float, default=1.0)
     p.add_argument("--episodes", type=int, default=256)
-    args = p.parse_args()
-    oracle = json.loads((RESULTS / "oracle_schedule.json").read_text())
-    fitted = oracle["episodes"]
+    p.add_argument("--fit-episodes", type=int,
+                   help="fit on the oracle's first N episodes (default: all of them)")
+    p.add_argument("--source", type=Path, default=RESULTS / "oracle_schedule.json",
+                   help="the schedule oracle's result (default: %(default)s)")
+    add_output_options(p)
+    args = p.parse_args(argv)
+    oracle = json.loads(args.source.read_text())
+    fitted = oracle["episodes"][:args.fit_episodes]
     n_fit, n = len(fitted), args.episodes
     if n <= n_fit:
         raise SystemExit(f"--episodes {n}: must exceed the oracle's {n_fit}")
@@ -92,7 +101,7 @@ def main():
     lim = cfg.task.limits
     rows = {}
     for name in laws:
-        for part, sl in (("episodes 0-63 (the oracle's)", slice(0, n_fit)),
+        for part, sl in ((f"episodes 0-{n_fit - 1} (the oracle's)", slice(0, n_fit)),
                          (f"episodes {n_fit}-{n - 1} (held out)", slice(n_fit, n))):
             if name == "oracle's touchdown lengths" and sl.start:
                 continue                                  # the oracle knows only its episodes
@@ -104,7 +113,7 @@ def main():
                                            float(np.mean(ratio <= 1 - MARGIN))}
     mm = 1e3 * 2 * OFFSET_RANGE            # unit-cube step -> mm of leg length
     names = [*FEATURES, "leg_height"]
-    result = {"setup": {"oracle": "experiments/results/oracle_schedule.json",
+    result = {"setup": {"oracle": relative(args.source),
                         "fitted_samples": int(zf.shape[0]), "held_out_episodes": [n_fit, n],
                         "ridge": args.ridge, "features": names, "feature_mean": mu.tolist(),
                         "feature_std": sd.tolist(), "legs": list(N.LEGS)},
@@ -112,7 +121,7 @@ def main():
               "slopes_mm_per_std": dict(zip(names, np.round(w * mm, 3).tolist())),
               "in_sample_r2": float(r2), "laws": rows}
     md = ["# The schedule oracle's touchdown leg lengths, with and without foresight", "",
-          f"`python experiments/touchdown_lengths.py --ridge {args.ridge} --episodes {n}`: the tuned "
+          f"`python -m studies.touchdown_lengths --ridge {args.ridge} --episodes {n}`: the tuned "
           "law with each leg lengthened up to its touchdown by the oracle's first knot (fading "
           "to zero by the second, 20 ms after contact), and by a ridge fit of that knot on the "
           f"first observation ({', '.join(names)}; shared by the legs, in-sample R^2 "
@@ -126,7 +135,7 @@ def main():
                   f"{r['share_at_least_25pct_below']:.2f} |")
     md += ["", f"Intercept: {result['intercept_mm']:+.1f} mm; slopes (mm per standard deviation): "
            + ", ".join(f"{k} {v:+.1f}" for k, v in result["slopes_mm_per_std"].items())]
-    write_result("touchdown_lengths", result, md)
+    write_result("touchdown_lengths", result, md, out=args.out, config=cfg)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""How much does the learned residual change the classical controller's action? (issue 14)
+"""How much does the learned residual change the classical controller's action?
 
 A checkpoint trained with `task.action.base=impedance` adds its action `a` to the controller's
 `a_ctrl(o)` and the sum is clipped to [-1, 1] (lunar_exp.task.landing.action_map). On fixed
@@ -7,9 +7,9 @@ contact to `--steps` after the start: the mean and 95th percentile of |a| per jo
 units and in degrees: task.action.scale_deg per unit), and the share of joint actions at the
 clip, for the controller's own action and for the sum.
 
-Run: python experiments/residual_size.py [--checkpoint policies/residual_rollout32k.pt]
-       [--scenarios random,tc3] [--episodes 64] [--steps 60]
-Writes experiments/results/residual_size.{json,md}.
+Run: python -m studies.residual_size [--checkpoint policies/residual_rollout32k.pt]
+       [--scenarios random,tc3] [--episodes 64] [--steps 60] [--out DIR]
+Writes studies/results/residual_size.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
@@ -17,10 +17,11 @@ import argparse
 
 import numpy as np
 import torch
-from common import write_result
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
+from experiments.common import write_result
 from lunar_exp.config import compose
+from studies.common import add_output_options
 
 
 def measure(checkpoint: str, scenario: str, episodes: int, steps: int) -> dict:
@@ -57,17 +58,18 @@ def measure(checkpoint: str, scenario: str, episodes: int, steps: int) -> dict:
             "sum_saturated": float(np.concatenate(sum_sat).mean())}
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--checkpoint", default="policies/residual_rollout32k.pt")
     p.add_argument("--scenarios", default="random,tc3")
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--steps", type=int, default=60, help="control steps from the start (1.2 s)")
-    args = p.parse_args()
+    add_output_options(p)
+    args = p.parse_args(argv)
     rows = {sc: measure(args.checkpoint, sc, args.episodes, args.steps)
             for sc in args.scenarios.split(",")}
     md = ["# The learned residual's size", "",
-          f"`python experiments/residual_size.py --checkpoint {args.checkpoint} --scenarios "
+          f"`python -m studies.residual_size --checkpoint {args.checkpoint} --scenarios "
           f"{args.scenarios} --episodes {args.episodes} --steps {args.steps}`: joint actions from "
           "the first foot contact to the step limit, evaluation seed 0.", "",
           "| scenario | mean abs residual (deg) | p95 (deg) | controller at the clip | sum at the clip |",
@@ -77,7 +79,7 @@ def main():
                   f"({r['p95_abs_deg']:.1f}) | {r['controller_saturated']:.3f} | "
                   f"{r['sum_saturated']:.3f} |")
     write_result("residual_size", {"checkpoint": args.checkpoint, "episodes": args.episodes,
-                                   "steps": args.steps, "scenarios": rows}, md)
+                                   "steps": args.steps, "scenarios": rows}, md, out=args.out)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """How much of the gains oracle needs no foresight: the controller's gains scheduled on what
 the first observation of an episode shows.
 
-experiments/oracle.py --family gains chose, for each of the first 64 envelope evaluation
+studies/oracle.py --family gains chose, for each of the first 64 envelope evaluation
 episodes, the seven gains that land it softest, knowing the episode (mass, soil, rocks). A
 policy knows only what it observes. Here a ridge regression maps features of each episode's
 first observation (before any contact: nothing of the mass or the soil shows yet) to the
@@ -15,21 +15,25 @@ intercept alone (u_bar: the oracle's mean point, one law for every episode: what
 toward the oracle's choices buys without scheduling). Read per episode against the tuned law
 on the same episode (median ratio, 95 % bootstrap interval), as the oracle is.
 
-Usage: python experiments/scheduled_gains.py [--ridge 1.0] [--episodes 256]
-Reads experiments/results/oracle_gains.json; writes experiments/results/scheduled_gains.{json,md}.
+Usage: python -m studies.scheduled_gains [--ridge 1.0] [--episodes 256] [--fit-episodes N]
+       [--source PATH] [--out DIR]
+Reads studies/results/oracle_gains.json (--source; --fit-episodes N: its first N episodes);
+writes OUT/scheduled_gains.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
-from common import RESULTS, write_result
-from oracle import SEARCH, controller_cfg, from_gains, median_interval, to_gains
 
+from experiments.common import ROOT, tune_episodes, write_result
 from lunar_exp.rl.impedance import GAINS
 from lunar_exp.task import observations as O
 from lunar_exp.task.metrics import MARGIN, peak_summary
+from studies.common import RESULTS, add_output_options
+from studies.oracle import SEARCH, controller_cfg, from_gains, median_interval, to_gains
 
 FEATURES = ("touchdown_speed", "tangential_speed", "clearance", "tilt_deg")
 
@@ -68,20 +72,29 @@ def first_observations(cfg, n: int) -> np.ndarray:
 
 def land(cfg, gains: dict, n: int) -> list[dict]:
     """Evaluation episodes 0..n-1 of the law with per-env gains (name -> (n,) values)."""
-    from common import tune_episodes
-
     from lunar_exp.rl.impedance import ImpedancePolicy
 
     return tune_episodes(cfg, ImpedancePolicy(cfg, gains), n, 0, purpose="eval")
 
 
-def main():
+def relative(path: Path) -> str:
+    """path from the repository root where it lies inside it."""
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--ridge", type=float, default=1.0, help="ridge penalty on the standardized fit")
     p.add_argument("--episodes", type=int, default=256, help="evaluation episodes 0..N-1 landed")
-    args = p.parse_args()
-    oracle = json.loads((RESULTS / "oracle_gains.json").read_text())
-    fitted = oracle["episodes"]
+    p.add_argument("--fit-episodes", type=int,
+                   help="fit on the oracle's first N episodes (default: all of them)")
+    p.add_argument("--source", type=Path, default=RESULTS / "oracle_gains.json",
+                   help="the gains oracle's result (default: %(default)s)")
+    add_output_options(p)
+    args = p.parse_args(argv)
+    oracle = json.loads(args.source.read_text())
+    fitted = oracle["episodes"][:args.fit_episodes]
     n_fit = len(fitted)
     if args.episodes <= n_fit:
         raise SystemExit(f"--episodes {args.episodes}: must exceed the oracle's {n_fit} to leave "
@@ -109,7 +122,7 @@ def main():
                       "over_tuned_ci95": median_interval(ratio),
                       "share_at_least_25pct_below": float(np.mean(ratio <= 1 - MARGIN))}
     names = list(SEARCH)
-    result = {"setup": {"oracle": "experiments/results/oracle_gains.json", "fitted_episodes": n_fit,
+    result = {"setup": {"oracle": relative(args.source), "fitted_episodes": n_fit,
                         "held_out_episodes": [n_fit, n], "stream": "eval", "eval_seed": 0,
                         "ridge": args.ridge, "features": FEATURES,
                         "feature_mean": mu.tolist(), "feature_std": sd.tolist()},
@@ -118,7 +131,7 @@ def main():
                                       for i, g in enumerate(names)},
               "laws": rows}
     md = ["# Gains scheduled on the first observation (no foresight)", "",
-          f"`python experiments/scheduled_gains.py --ridge {args.ridge} --episodes {n}`: a ridge "
+          f"`python -m studies.scheduled_gains --ridge {args.ridge} --episodes {n}`: a ridge "
           f"fit of the gains oracle's choices on its {n_fit} episodes (features of each "
           f"episode's first observation: {', '.join(FEATURES)}), scored on envelope evaluation "
           f"episodes {n_fit}-{n - 1}, which the fit never saw; ratios per episode against the "
@@ -138,7 +151,7 @@ def main():
         "| gain | " + " | ".join(FEATURES) + " |", "|---|" + "---|" * len(FEATURES)]
     for g, s in result["slopes_unit_per_std"].items():
         md.append(f"| {g} | " + " | ".join(f"{s[f]:+.3f}" for f in FEATURES) + " |")
-    write_result("scheduled_gains", result, md)
+    write_result("scheduled_gains", result, md, out=args.out, config=cfg)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Where the episode peaks come from: the same evaluation episodes under changes of the
 physics step, the foot's ankle, the soil's damping and the window the peaks are taken over,
-and one more classical candidate, a stroke-scheduled force law (issue 14; docs/formulation.md
-"Where the peaks come from").
+and one more classical candidate, a stroke-scheduled force law (docs/formulation.md "Where
+the peaks come from").
 
 Each variant scores the nominal posture and the impedance controller (conf/controller) on the
 first `--episodes` evaluation episodes of the envelope (eval seed stream, as lunar_exp.evaluate
@@ -15,8 +15,8 @@ tau = -J^T F through the foot-height Jacobian J and into PD targets
 q* = q + (tau + (1 - eta) Kd qdot) / Kp on the motor coordinates (the knee motor drives hip +
 knee pitch). Legs in the air keep the impedance controller's retraction (velocity matching).
 
-Run: python experiments/peak_sources.py [--episodes 64]
-Writes experiments/results/peak_sources.{json,md}.
+Run: python -m studies.peak_sources [--episodes 64] [--variants NAME,...] [--out DIR]
+Writes studies/results/peak_sources.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
@@ -29,13 +29,13 @@ import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
 
-from common import RESULTS
-
+from experiments.common import write_result
 from lunar_exp.config import compose
 from lunar_exp.rl.impedance import corner_height_error, leg_jacobian
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
+from studies.common import add_output_options
 
 VARIANTS = {
     "as configured": [],
@@ -120,15 +120,21 @@ def score(overrides: list[str], which: str, episodes: int) -> dict:
             "seconds": time.perf_counter() - t0}
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--episodes", type=int, default=64)
-    args = p.parse_args()
+    p.add_argument("--variants", default=",".join(VARIANTS),
+                   help="of the VARIANTS, comma-separated (default: all)")
+    add_output_options(p)
+    args = p.parse_args(argv)
+    variants = args.variants.split(",")
+    if set(variants) - set(VARIANTS):
+        p.error(f"--variants: of {', '.join(VARIANTS)}")
     torch.set_num_threads(1)
     rows = []
-    runs = [(v, w) for v in VARIANTS for w in ("nominal", "impedance")]
-    runs += [("as configured", "stroke-scheduled"),
-             ("peaks over the control-step mean", "stroke-scheduled")]
+    runs = [(v, w) for v in variants for w in ("nominal", "impedance")]
+    runs += [(v, "stroke-scheduled") for v in ("as configured", "peaks over the control-step mean")
+             if v in variants]
     for variant, which in runs:
         r = {"variant": variant, "overrides": VARIANTS[variant], "policy": which,
              **score(VARIANTS[variant], which, args.episodes)}
@@ -136,10 +142,7 @@ def main():
         print(json.dumps(r), flush=True)
     result = {"episodes": args.episodes, "scenario": "random", "eval_seed": 0,
               "stroke_law": STROKE_LAW, "rows": rows}
-    out = RESULTS / "peak_sources"
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
-    out.with_suffix(".md").write_text(markdown(result))
-    print(markdown(result))
+    write_result("peak_sources", result, markdown(result), out=args.out)
 
 
 def markdown(result: dict) -> str:

@@ -1,4 +1,4 @@
-"""The formulation ablations of issue 14 (docs/formulation.md, "Formulation by evidence"):
+"""The formulation ablations (docs/formulation.md, "Formulation by evidence"):
 which of our choices decide between a soft landing and a hard or fast one. Each study is a
 full factorial over seeds, one Hydra multirun (joblib: two local jobs at a time; the same sweep
 runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
@@ -22,16 +22,18 @@ runs on Slurm with hydra/launcher=lunar_slurm), then the local report.
 The studies run before a default changed pin what they ran with ("as it ran"): the paper
 reward and algo.lr 3e-4 (the defaults are now peak_led and 1e-4).
 
-Run: python experiments/formulation_ablation.py --study peaks [--seeds 0,1] [--frames 300000]
-Writes experiments/results/<study dir>/report.md and learning_curves.png.
+Run: python -m studies.formulation_ablation --study peaks [--seeds 0,1] [--frames 300000]
+     [--out DIR] [--sweep-dir DIR] [--report-only]
+Writes studies/results/<study dir>/report.{json,md} (with their provenance) and
+learning_curves.png (--out DIR: DIR/<study dir>/).
 """
 from __future__ import annotations
 
 import argparse
 
-from common import RESULTS, ROOT, sweep
-
+from experiments.common import ROOT, add_provenance, sweep
 from lunar_exp.report import main as report
+from studies.common import add_output_options
 
 AS_RAN = ("algo.lr=3e-4",)     # the learning rate of every study before the "lr" study
 # Every study below ran with 2048 frames per update in all (128 steps per env; "batch": 512)
@@ -65,7 +67,7 @@ STUDIES = {   # name -> (axes, results dir, default frames)
 }
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--study", choices=sorted(STUDIES), default="peaks")
     p.add_argument("--seeds", default="0,1")
@@ -74,7 +76,8 @@ def main():
     p.add_argument("--sweep-dir", help="default: multirun/<results dir>")
     p.add_argument("--report-only", action="store_true", help="report an existing sweep dir")
     p.add_argument("extra", nargs="*", help="more overrides")
-    args = p.parse_args()
+    add_output_options(p)
+    args = p.parse_args(argv)
     axes, name, frames = STUDIES[args.study]
     frames = args.frames or frames
     sweep_dir = args.sweep_dir or str(ROOT / "multirun" / name)
@@ -82,8 +85,10 @@ def main():
         sweep(list(axes), args.seeds, frames, args.launcher, sweep_dir,
               ["eval.every=50", "eval.episodes=32", "eval.video_every=0", CRITIC_AS_RAN,
                *args.extra])
-    report([sweep_dir, "--out", str(RESULTS / name), "--baselines", "nominal,impedance",
+    out = args.out / name
+    report([sweep_dir, "--out", str(out), "--baselines", "nominal,impedance",
             "--title", f"Formulation ablation, {args.study} (seeds {args.seeds}; {frames} frames)"])
+    add_provenance([out / "report.json", out / "report.md"])
 
 
 if __name__ == "__main__":

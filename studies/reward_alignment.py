@@ -1,4 +1,4 @@
-"""Does a reward formulation rank the softer landing higher? (issue 14, docs/formulation.md
+"""Does a reward formulation rank the softer landing higher? (docs/formulation.md
 "Peak-led scaling"). PPO maximizes the return; if a policy that lands harder scores a higher
 return, training will make landings harder whatever else is right. This scores fixed policies,
 no training, on the same envelope episodes (seed stream "tune", never the evaluation's) under
@@ -10,9 +10,10 @@ Policies: the nominal posture, the tuned impedance controller, the same without 
 velocity matching (retraction 0: stiffer at touchdown) and with half its stiffness, and
 optionally learned checkpoints (--checkpoint NAME=PATH, each on the base it was trained on).
 
-Run: python experiments/reward_alignment.py [--episodes 32] [--checkpoint shipped=policies/x.pt]
+Run: python -m studies.reward_alignment [--episodes 32] [--checkpoint shipped=policies/x.pt]
+       [--variant NAME ...] [--policy NAME ...] [--out DIR]
 (a relative checkpoint path is read from the repository root)
-Writes experiments/results/reward_alignment.{json,md}.
+Writes studies/results/reward_alignment.{json,md} (with their provenance).
 """
 from __future__ import annotations
 
@@ -21,11 +22,11 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import RESULTS, ROOT, policy_episodes
 
-from lunar_exp import jsonio
+from experiments.common import ROOT, policy_episodes, write_result
 from lunar_exp.config import compose
 from lunar_exp.rl import checkpoint as ckpt_io
+from studies.common import add_output_options
 
 FLAT_CAP = [f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
             for p in ("cap=0.99", "beyond_cap=flat")]
@@ -44,6 +45,7 @@ POLICIES = {   # name -> overrides selecting it
     "impedance": ["policy=impedance"],
     "impedance, no retraction": ["policy=impedance", "controller.retraction=0.0"],
 }
+HALF = "impedance, half stiffness"     # the controller's stiffness halved (set from conf)
 
 
 def score(overrides: list[str], episodes: int, seed: int) -> dict:
@@ -58,35 +60,41 @@ def spearman(x, y) -> float:
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--episodes", type=int, default=32)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
                    help="a learned policy (run on the base it was trained on)")
-    args = p.parse_args()
+    p.add_argument("--variant", action="append", choices=list(VARIANTS),
+                   help="a reward variant to score (repeatable; default: all)")
+    p.add_argument("--policy", action="append", choices=[*POLICIES, HALF],
+                   help="a fixed policy to score (repeatable; default: all)")
+    add_output_options(p)
+    args = p.parse_args(argv)
+    variants = {v: VARIANTS[v] for v in (args.variant or VARIANTS)}
     policies = dict(POLICIES)
     stiffness = compose([], config_name="evaluate").controller.stiffness_scale
-    policies["impedance, half stiffness"] = ["policy=impedance",
-                                             f"controller.stiffness_scale={stiffness / 2}"]
+    policies[HALF] = ["policy=impedance", f"controller.stiffness_scale={stiffness / 2}"]
+    if args.policy:
+        policies = {k: v for k, v in policies.items() if k in args.policy}
     for spec in args.checkpoint:
         name, _, path = spec.partition("=")
         path = str(ROOT / path) if not Path(path).is_absolute() else path   # from any cwd
         base = ckpt_io.load(path)["config"]["task"]["action"].get("base", "nominal")
         policies[name] = ["policy=checkpoint", f"checkpoint={path}", f"task.action.base={base}"]
     table = {v: {name: score([*pol, *rew], args.episodes, args.seed)
-                 for name, pol in policies.items()} for v, rew in VARIANTS.items()}
+                 for name, pol in policies.items()} for v, rew in variants.items()}
     for v, rows in table.items():
         rows_ = list(rows.values())
         table[v] = {"policies": rows, "rank_correlation": spearman(
             [r["return"] for r in rows_], [r["median_peak_lin"] for r in rows_])}
         print(v, json.dumps(table[v]), flush=True)
     out = {"episodes": args.episodes, "seed": args.seed, "stream": "tune",
-           "variants": VARIANTS, "policies": policies, "table": table}
-    (RESULTS / "reward_alignment.json").write_text(jsonio.dumps(out, indent=2))
+           "variants": variants, "policies": policies, "table": table}
     names = list(policies)
     lines = ["# Reward alignment: mean return (median episode-peak lin, m/s^2)", "",
-             f"`python experiments/reward_alignment.py`: {args.episodes} envelope episodes of the "
+             f"`python -m studies.reward_alignment`: {args.episodes} envelope episodes of the "
              f"tune stream (seed {args.seed}), the same for every cell.", "",
              "| reward | " + " | ".join(names) + " | rank corr. (return, peak) |",
              "|---|" + "---|" * (len(names) + 1)]
@@ -94,8 +102,7 @@ def main():
         cells = [f"{t['policies'][n]['return']:.0f} ({t['policies'][n]['median_peak_lin']:.2f})"
                  for n in names]
         lines.append(f"| {v} | " + " | ".join(cells) + f" | {t['rank_correlation']:+.2f} |")
-    (RESULTS / "reward_alignment.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_result("reward_alignment", out, lines, out=args.out)
 
 
 if __name__ == "__main__":

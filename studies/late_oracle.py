@@ -1,6 +1,6 @@
 """How much of the oracle is left when it learns the episode only after touchdown.
 
-experiments/oracle.py picks, for each of the first 64 envelope evaluation episodes, the point
+studies/oracle.py picks, for each of the first 64 envelope evaluation episodes, the point
 of a controller family (gains, or leg-length schedules) that lands that episode softest,
 knowing the episode from its start. A policy without foresight cannot know the mass, the soil
 or the rocks before its feet touch; after touchdown it could, in principle, identify them (the
@@ -19,31 +19,31 @@ episode buys after touchdown only; its fall with the delay is the time an identi
 take. An upper bound for these families on what online identification could buy, not a
 policy.
 
-Usage: python experiments/late_oracle.py [--family gains|schedule] [--delays start,0,2,5]
-       [--neighbours 32] [--workers 2]
-Reads experiments/results/oracle_<family>.json; writes experiments/results/
-late_oracle_<family>.{json,md}; finished episodes are cached in runs/late_oracle_<family>/
-episodes.json, so a stopped study resumes.
+Usage: python -m studies.late_oracle [--family gains|schedule] [--delays start,0,2,5]
+       [--neighbours 32] [--workers 2] [--episodes N] [--source PATH] [--out DIR] [--runs DIR]
+Reads studies/results/oracle_<family>.json (--source; --episodes N: its first N episodes);
+writes OUT/late_oracle_<family>.{json,md} (with their provenance); finished episodes are
+cached in RUNS/late_oracle_<family>/episodes.json, so a stopped study resumes.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from pathlib import Path
 
 import numpy as np
 import torch
-from common import RESULTS, ROOT, write_result
-from oracle import FAMILIES, controller_cfg, median_interval
 from tensordict.nn import TensorDictModule
 
+from experiments.common import ROOT, executor, write_result
 from lunar_exp import jsonio
-from lunar_exp.rl.impedance import ContactClock
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.task import observations as O
 from lunar_exp.task.metrics import MARGIN
+from studies.common import RESULTS, add_output_options
+from studies.oracle import FAMILIES, controller_cfg, median_interval
+from studies.schedule import ContactClock
 
 
 class Switched(TensorDictModule):
@@ -106,7 +106,7 @@ def late_episode(family: str, index: int, centre: list, delays: list, population
     return out
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--family", choices=sorted(FAMILIES), default="gains")
     p.add_argument("--delays", default="start,0,2,5",
@@ -116,20 +116,24 @@ def main():
     p.add_argument("--population", type=int, default=32, help="envs per batch")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    p.add_argument("--episodes", type=int, help="the oracle's first N episodes (default: all)")
+    p.add_argument("--source", type=Path,
+                   help="the oracle's result (default: studies/results/oracle_<family>.json)")
+    add_output_options(p, runs=True)
+    args = p.parse_args(argv)
     delays = [d if d == "start" else int(d) for d in args.delays.split(",")]
-    source = RESULTS / f"oracle_{args.family}.json"
+    source = args.source or RESULTS / f"oracle_{args.family}.json"
     if not source.is_file():
-        raise SystemExit(f"{source}: missing; run experiments/oracle.py --family {args.family}")
+        raise SystemExit(f"{source}: missing; run python -m studies.oracle --family {args.family}")
     oracle = json.loads(source.read_text())
     sigma = float(oracle["neighbourhoods"]["sigma"])
-    eps = oracle["episodes"]
-    hoods = oracle["neighbourhood_episodes"]
+    eps = oracle["episodes"][:args.episodes]
+    hoods = oracle["neighbourhood_episodes"][:args.episodes]
     n = len(eps)
     point = FAMILIES[args.family].point
     setup = {"family": args.family, "neighbours": args.neighbours, "sigma": sigma,
              "seed": args.seed, "episodes": n}
-    cache_file = ROOT / "runs" / f"late_oracle_{args.family}" / "episodes.json"
+    cache_file = args.runs / f"late_oracle_{args.family}" / "episodes.json"
     cache_file.parent.mkdir(parents=True, exist_ok=True)
     cache = (json.loads(cache_file.read_text()) if cache_file.is_file()
              else {"setup": setup, "episodes": {}})
@@ -138,7 +142,7 @@ def main():
     store = cache["episodes"]
     todo = [k for k in range(n) if any(str(d) not in store.get(str(k), {}) for d in delays)]
     t0 = time.time()
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+    with executor(args.workers) as pool:
         futs = []
         for k in todo:
             have = store.get(str(k), {})
@@ -176,7 +180,8 @@ def main():
                          "share_at_least_25pct_below": float(np.mean(ratio <= 1 - MARGIN))}
     dt_ms = 1e3 * float(cfg.env.control_timestep)
     result = {"setup": {**setup, "delays": delays, "control_step_ms": dt_ms,
-                        "source": str(source.relative_to(ROOT))},
+                        "source": (str(source.resolve().relative_to(ROOT))
+                                   if source.resolve().is_relative_to(ROOT) else str(source))},
               "summary": summary, "episodes": [store[str(k)] for k in range(n)]}
     md = [f"# The {args.family} oracle, learning the episode only after touchdown ({n} envelope "
           f"evaluation episodes, {args.neighbours} neighbours within {sigma} of each point)\n",
@@ -190,7 +195,7 @@ def main():
         md.append(f"| {name} | {s['success']:.2f} | {s['median_peak_lin']:.2f} | "
                   f"{s['lin_within']:.2f} | {s['over_tuned']:.2f} ({lo:.2f}-{hi:.2f}) | "
                   f"{s['share_at_least_25pct_below']:.2f} |")
-    write_result(f"late_oracle_{args.family}", result, md)
+    write_result(f"late_oracle_{args.family}", result, md, out=args.out, config=cfg)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,409 @@
+"""Results as data: what made each result, on which revision, and whether it still stands.
+
+Every result writer (experiments/, studies/) records `provenance()`: a JSON result carries it
+as its top-level "provenance" key, a Markdown one as its first block (an HTML comment, one
+`key: value` a line, then one human line). The record:
+
+    command      the command line that made it (`python -m studies.oracle --family gains`)
+    revision     the git commit it ran on (short hash; "+dirty": tracked files had
+                 uncommitted changes; None outside a git checkout)
+    date         when it was written (ISO 8601, UTC)
+    config_hash  sha256 of the resolved config as sorted JSON, first 12 hex digits (None: no
+                 single config, or unknown)
+    status       current (made on the current model and code path) | superseded by NAME (a
+                 later result answers the same question) | history (an earlier model or setup)
+
+`python -m lunar_exp.results` writes each results folder's INDEX.md (one row per result: its
+.json, .md and .png together, with its question, command, revision, date, status and links);
+`--check` exits 1 where an INDEX.md is out of date; `--readme` rewrites the README's headline
+table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline result.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import re
+import shlex
+import subprocess
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FOLDERS = ("experiments/results", "studies/results", "benchmarks/results")
+HEADLINE = "benchmarks/results/sb3_lr3e-4.json"     # the current headline (README's table)
+HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"
+FIELDS = ("command", "revision", "date", "config_hash", "status")
+INDEX = "INDEX.md"
+STATUS_ORDER = ("current", "superseded", "history")
+
+
+# ---------------------------------------------------------------- the record
+
+def command_line(argv=None) -> str:
+    """argv (default sys.argv) as a shell line; a module run with `python -m` (argv[0] its
+    file inside this checkout's packages) reads `python -m package.module ...`."""
+    argv = [str(a) for a in (sys.argv if argv is None else argv)]
+    if not argv:
+        return ""
+    head, first = [argv[0]], Path(argv[0])
+    if first.suffix == ".py":
+        try:
+            rel = first.resolve().relative_to(ROOT)
+        except ValueError:
+            rel = None
+        if rel is not None:
+            parts = list(rel.with_suffix("").parts)
+            if parts[-1] == "__main__":
+                parts.pop()
+            package = ROOT / parts[0]
+            head = (["python", "-m", ".".join(parts)] if (package / "__init__.py").is_file()
+                    else ["python", rel.as_posix()])
+    return shlex.join([*head, *argv[1:]])
+
+
+def revision(root: Path | str | None = None) -> str | None:
+    """The short hash of root's git HEAD (default: this checkout), "+dirty" when tracked files
+    have uncommitted changes; None where root is not the top of a git checkout."""
+    root = Path(root or ROOT).resolve()
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              check=True, timeout=30).stdout.strip()
+
+    try:
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
+            return None                        # a folder inside some other checkout
+        head = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
+
+
+def config_hash(config) -> str | None:
+    """sha256 of the resolved config (an OmegaConf config or plain data) as JSON with sorted
+    keys, first 12 hex digits; None for None."""
+    if config is None:
+        return None
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(config):
+            config = OmegaConf.to_container(config, resolve=True)
+    except ImportError:         # pragma: no cover - omegaconf is a dependency
+        pass
+    text = json.dumps(config, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def provenance(command=None, config=None, status: str = "current", *,
+               root: Path | str | None = None) -> dict:
+    """The record a result carries (module docstring). command: a shell line or an argv list
+    (default sys.argv); config: the resolved config the result ran under (None: none)."""
+    if command is None or not isinstance(command, str):
+        command = command_line(command)
+    if not (status in ("current", "history") or status.startswith("superseded by ")):
+        raise ValueError(f"status {status!r}: current, history or 'superseded by NAME'")
+    return {"command": command, "revision": revision(root),
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "config_hash": config_hash(config), "status": status}
+
+
+# ---------------------------------------------------------------- in files
+
+_BLOCK = re.compile(r"\A<!-- provenance\n(?P<body>.*?)\n-->\n(?:> Made by [^\n]*\n)?\n?", re.S)
+
+
+def _value(v):
+    return "null" if v is None else str(v).replace("\n", " ")
+
+
+def markdown_block(prov: dict) -> str:
+    """The Markdown block of a record: an HTML comment (key: value a line) and a human line."""
+    keys = [*FIELDS, *(k for k in prov if k not in FIELDS)]
+    lines = ["<!-- provenance", *(f"{k}: {_value(prov.get(k))}" for k in keys), "-->"]
+    day = (prov.get("date") or "")[:10] or "an unknown date"
+    lines.append(f"> Made by `{prov.get('command') or 'unknown'}` at revision "
+                 f"{prov.get('revision') or 'unknown'}, {day}; status: {prov.get('status')}.")
+    return "\n".join(lines) + "\n\n"
+
+
+def split_markdown(text: str) -> tuple[dict | None, str]:
+    """A Markdown result -> (its record or None, the text after the block)."""
+    m = _BLOCK.match(text)
+    if not m:
+        return None, text
+    prov = {}
+    for line in m.group("body").splitlines():
+        key, _, value = line.partition(": ")
+        prov[key.strip()] = None if value == "null" else value
+    return prov, text[m.end():]
+
+
+def with_markdown_provenance(text: str, prov: dict) -> str:
+    """text with its record replaced by (or, without one, preceded by) prov's block."""
+    return markdown_block(prov) + split_markdown(text)[1]
+
+
+def with_json_provenance(data: dict, prov: dict) -> dict:
+    """data with prov as its first key, "provenance" (replacing an earlier one)."""
+    if not isinstance(data, dict):
+        raise TypeError(f"a JSON result is an object (a dict), not {type(data).__name__}")
+    return {"provenance": prov, **{k: v for k, v in data.items() if k != "provenance"}}
+
+
+def write_json(path: Path | str, data: dict, prov: dict, indent: int = 1) -> Path:
+    from lunar_exp import jsonio
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(jsonio.dumps(with_json_provenance(data, prov), indent=indent) + "\n")
+    return path
+
+
+def write_markdown(path: Path | str, text: str, prov: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(with_markdown_provenance(text if text.endswith("\n") else text + "\n", prov))
+    return path
+
+
+def read_provenance(path: Path | str) -> dict | None:
+    """The record of a .json or .md result (None: it has none, or it is neither)."""
+    path = Path(path)
+    if path.suffix == ".md":
+        return split_markdown(path.read_text())[0]
+    if path.suffix == ".json":
+        try:
+            data = json.loads(path.read_text())
+        except ValueError:
+            return None
+        return data.get("provenance") if isinstance(data, dict) else None
+    return None
+
+
+# ---------------------------------------------------------------- the index
+
+_IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+\.png)\)")
+_HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*#*\s*$", re.M)
+
+
+def _results(folder: Path) -> dict[str, list[Path]]:
+    """name (path under folder without its suffix) -> its files; a PNG that a Markdown
+    result shows (![...](x.png), same folder) belongs to that result."""
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.name != INDEX
+                   and not any(part.startswith(".") for part in p.relative_to(folder).parts))
+    name = lambda p: p.relative_to(folder).with_suffix("").as_posix()      # noqa: E731
+    groups: dict[str, list[Path]] = {}
+    owner: dict[Path, str] = {}
+    for md in (p for p in files if p.suffix == ".md"):
+        for target in _IMAGE.findall(md.read_text()):
+            png = (md.parent / target).resolve()
+            owner.setdefault(png, name(md))
+    for p in files:
+        groups.setdefault(owner.get(p.resolve(), name(p)), []).append(p)
+    order = {".json": 0, ".md": 1}
+    return {k: sorted(v, key=lambda p: (order.get(p.suffix, 2), p.name))
+            for k, v in sorted(groups.items())}
+
+
+def _question(files: list[Path]) -> str | None:
+    for p in files:
+        if p.suffix == ".md":
+            m = _HEADING.search(split_markdown(p.read_text())[1])
+            if m:
+                return m.group(1)
+    for p in files:
+        if p.suffix == ".json":
+            try:
+                data = json.loads(p.read_text())
+            except ValueError:
+                continue
+            if isinstance(data, dict):
+                q = data.get("question") or (data.get("provenance") or {}).get("question")
+                if q:
+                    return str(q)
+    return None
+
+
+def index_rows(folder: Path | str) -> list[dict]:
+    """One row per result of folder: name, files, question and its record's fields (the
+    JSON's record where there is one, else the Markdown's); current first, then superseded,
+    then history, by name within each."""
+    folder = Path(folder)
+    rows = []
+    for name, files in _results(folder).items():
+        prov = None
+        for p in files:
+            prov = prov or read_provenance(p)
+        row = {"name": name, "files": [p.relative_to(folder).as_posix() for p in files],
+               "question": _question(files), "provenance": prov is not None}
+        row.update({k: (prov or {}).get(k) for k in FIELDS})
+        rows.append(row)
+    rank = lambda r: next((i for i, s in enumerate(STATUS_ORDER)              # noqa: E731
+                           if (r["status"] or "").startswith(s)), len(STATUS_ORDER))
+    return sorted(rows, key=lambda r: (rank(r), r["name"]))
+
+
+def _cell(text) -> str:
+    return "-" if text in (None, "") else str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _code(text) -> str:
+    return "-" if not text else "`" + str(text).replace("|", "\\|").replace("`", "'") + "`"
+
+
+def render_index(folder: Path | str, title: str | None = None) -> str:
+    """folder's INDEX.md."""
+    folder = Path(folder)
+    rows = index_rows(folder)
+    names = {r["name"]: r for r in rows}
+    if title is None:
+        try:
+            title = folder.resolve().relative_to(ROOT).as_posix()
+        except ValueError:
+            title = folder.name
+    out = [f"# {title}", "",
+           "Generated by `python -m lunar_exp.results` from each result's provenance (its JSON's "
+           "\"provenance\" key, its Markdown's first block); do not edit by hand "
+           "(`python -m lunar_exp.results --check` says whether it is up to date). Status: "
+           "*current*, made on the current model and code path; *superseded by X*, X answers "
+           "the same question later; *history*, made on an earlier model or setup (kept as "
+           "the record, not as today's numbers).", "",
+           "| result | question | command | revision | date | status | files |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        status = r["status"] or "unknown (no provenance)"
+        if status.startswith("superseded by "):
+            target = status.removeprefix("superseded by ").strip()
+            if target in names:
+                status = f"superseded by [{target}]({names[target]['files'][0]})"
+        links = " ".join(f"[{Path(f).suffix.lstrip('.') or f}]({f})" for f in r["files"])
+        out.append(f"| {_cell(r['name'])} | {_cell(r['question'])} | {_code(r['command'])} | "
+                   f"{_cell(r['revision'])} | {_cell((r['date'] or '')[:10])} | {status} | "
+                   f"{links} |")
+    return "\n".join(out) + "\n"
+
+
+def stale_indexes(folders) -> list[Path]:
+    """The INDEX.md of each folder that is missing or differs from render_index."""
+    return [Path(f) / INDEX for f in folders
+            if not (Path(f) / INDEX).is_file()
+            or (Path(f) / INDEX).read_text() != render_index(f)]
+
+
+def write_indexes(folders) -> list[Path]:
+    written = []
+    for f in folders:
+        f = Path(f)
+        if f.is_dir():
+            (f / INDEX).write_text(render_index(f))
+            written.append(f / INDEX)
+    return written
+
+
+# ---------------------------------------------------------------- the headline table
+
+def _fmt(values, spec: str = "{:.2f}") -> str:
+    import numpy as np
+
+    values = [float(v) for v in values]
+    if len(values) == 1:
+        return spec.format(values[0])
+    return f"{spec.format(np.mean(values))} ± {spec.format(np.std(values, ddof=1))}"
+
+
+VARIANT_NAMES = {"paper": "learned residual (the default command)",
+                 "end_to_end": "end-to-end (`reward=end_to_end`)"}
+
+
+def headline_table(path: Path | str = ROOT / HEADLINE, scenario: str = "random") -> str:
+    """The README's headline table from a headline result JSON (experiments/headline.py):
+    the baselines and each learned variant (mean ± std over seeds) on `scenario`."""
+    data = json.loads(Path(path).read_text())
+    episodes = data["scenarios"][scenario]
+    checkpoint = data.get("checkpoint", "best")
+    lines = [f"| policy ({scenario}, {episodes} episodes) | success | median episode-peak lin "
+             "(m/s^2) | peak lin <= 2.0 | median peak ang (rad/s^2) |",
+             "|---|---|---|---|---|"]
+    base_names = {"nominal": "nominal posture", "impedance": "classical impedance controller"}
+    for b, s in data["baselines"][scenario].items():
+        lines.append(f"| {base_names.get(b, b)} | {_fmt([s['success']])} | "
+                     f"{_fmt([s['median_peak_lin']])} | {_fmt([s['lin_within']])} | "
+                     f"{_fmt([s['median_peak_ang']], '{:.1f}')} |")
+    for variant, per in data["learned"].items():
+        seeds = list(per.get(scenario, {}).values())
+        if not seeds:
+            continue
+        col = lambda k: [s[k] for s in seeds]                                # noqa: E731
+        label = f"{VARIANT_NAMES.get(variant, variant)}, {len(seeds)} seeds, {checkpoint}.pt"
+        bold = variant == "paper"
+        b = (lambda t: f"**{t}**") if bold else (lambda t: t)
+        lines.append(f"| {b(label)} | {b(_fmt(col('success')))} | "
+                     f"{b(_fmt(col('median_peak_lin')))} | {_fmt(col('lin_within'))} | "
+                     f"{_fmt(col('median_peak_ang'), '{:.1f}')} |")
+    return "\n".join(lines) + "\n"
+
+
+def readme_block(text: str) -> str | None:
+    """The text between the README's headline markers (None: no markers)."""
+    i, j = text.find(HEADLINE_BEGIN), text.find(HEADLINE_END)
+    if i < 0 or j < i:
+        return None
+    return text[i + len(HEADLINE_BEGIN):j].strip("\n") + "\n"
+
+
+def with_readme_block(text: str, table: str) -> str:
+    i, j = text.find(HEADLINE_BEGIN), text.find(HEADLINE_END)
+    if i < 0 or j < i:
+        raise ValueError(f"no {HEADLINE_BEGIN} ... {HEADLINE_END} markers")
+    return text[:i + len(HEADLINE_BEGIN)] + "\n" + table + text[j:]
+
+
+# ---------------------------------------------------------------- entry point
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lunar_exp.results",
+                                description="Write (or --check) each results folder's INDEX.md.")
+    p.add_argument("--check", action="store_true",
+                   help="write nothing; exit 1 if an INDEX.md (or the README's headline table "
+                        "with --readme) is out of date")
+    p.add_argument("--readme", action="store_true",
+                   help="also the README's headline table, from --headline")
+    p.add_argument("--headline", default=str(ROOT / HEADLINE))
+    p.add_argument("--folders", nargs="+", help=f"default: {' '.join(FOLDERS)} (of this checkout)")
+    args = p.parse_args(argv)
+    folders = [Path(f) for f in (args.folders or [ROOT / f for f in FOLDERS])]
+    folders = [f for f in folders if f.is_dir()]
+    for f in folders:
+        for r in index_rows(f):
+            if not r["provenance"]:
+                print(f"warning: {f / r['name']}: no provenance", file=sys.stderr)
+    readme = ROOT / "README.md"
+    if args.check:
+        stale = stale_indexes(folders)
+        if args.readme and readme.is_file():
+            block = readme_block(readme.read_text())
+            if block is not None and block != headline_table(args.headline):
+                stale.append(readme)
+        for s in stale:
+            print(f"{s}: out of date; run python -m lunar_exp.results"
+                  + (" --readme" if s == readme else ""), file=sys.stderr)
+        return 1 if stale else 0
+    for w in write_indexes(folders):
+        print(w)
+    if args.readme:
+        text = readme.read_text()
+        if readme_block(text) is None:
+            print(f"{readme}: no {HEADLINE_BEGIN} ... {HEADLINE_END} markers; not changed",
+                  file=sys.stderr)
+            return 1
+        readme.write_text(with_readme_block(text, headline_table(args.headline)))
+        print(readme)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
