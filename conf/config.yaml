@@ -6,11 +6,14 @@ defaults:
   - randomization: paper
   - reward: peak_led            # the paper's table with our scalings (docs/formulation.md
                                 # "Peak-led scaling"); reward=paper: the table without
-                                # them. After randomization: an ablation may override it
+                                # them. Reward-only variants: conf/reward/
   - algo: ppo
   - scenario: random          # what the periodic evaluation runs on
   - video: default            # rendering of landings (evaluate video=true, eval.video_every)
   - controller: impedance     # the classical baseline's gains (policy=impedance)
+  - variant: default          # ablations of the action, observation or randomization
+                              # (conf/variant: world_frame, no_dr, end_to_end); after
+                              # randomization and task: a variant may override them
   - _self_
 
 seed: 0

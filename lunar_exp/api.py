@@ -43,25 +43,31 @@ def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str
     (names: env.reward_term_names, env.diagnostic_names) can be dropped with
     ExcludeTransform("reward_terms", "diagnostics")."""
     from lunar_exp.envs.factory import make_env as _make
-    from lunar_exp.envs.factory import scenario_randomization
 
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs={num_envs!r}: must be a positive integer")
     cfg = _config(overrides)
-    # The scenario's conditions (scenario=tc3: the hardware test 3); the default scenario,
-    # random, is the training envelope.
-    return _make(cfg, num_envs, seed=seed, randomization=scenario_randomization(cfg),
+    return _make(cfg, num_envs, seed=seed, randomization=_randomization(cfg, overrides),
                  backend=backend, device=torch.device(device))
+
+
+def _randomization(cfg, overrides):
+    """The episodes' conditions: a scenario's when the overrides choose one (scenario=tc3: the
+    hardware test 3; scenario=random: the paper's envelope), else the training randomization
+    (conf/randomization, e.g. randomization=none)."""
+    from lunar_exp.envs.factory import scenario_randomization
+
+    chosen = any(str(o).lstrip("+~").startswith("scenario") for o in overrides)
+    return scenario_randomization(cfg) if chosen else cfg.randomization
 
 
 def make_composer_env(overrides=(), seed: int | None = 0):
     """The landing task as a dm_control `composer.Environment` (dm_env API): its episodes
     are those of env 0 of `make_env(overrides, seed=seed)`."""
     from lunar_exp.envs.composer_env import make_composer_env as _make
-    from lunar_exp.envs.factory import scenario_randomization
 
     cfg = _config(overrides)
-    return _make(cfg, randomization=scenario_randomization(cfg), seed=seed)
+    return _make(cfg, randomization=_randomization(cfg, overrides), seed=seed)
 
 
 class Policy(TensorDictModuleBase):

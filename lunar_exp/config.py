@@ -1,6 +1,7 @@
 """Composing the Hydra config outside a Hydra app (tests, benchmarks, notebooks)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from hydra import compose as hydra_compose
@@ -43,3 +44,27 @@ def substeps(env_cfg) -> int:
     """Physics steps per control step (validation refuses a control step that is not a whole
     multiple of the physics step)."""
     return round(env_cfg.control_timestep / env_cfg.physics_timestep)
+
+
+class ConfigError(ValueError):
+    """A malformed config; str() is a one-line message naming the offending key."""
+
+
+def check_number(cfg, key: str, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+    """The number at dotted `key` of cfg, or ConfigError naming the key (missing, not a finite
+    number, not an integer, or outside [lo, hi] / open ends)."""
+    node = cfg
+    for part in key.split("."):
+        if not isinstance(node, DictConfig) or part not in node:
+            raise ConfigError(f"{key}: missing")
+        node = node[part]
+    if isinstance(node, bool) or not isinstance(node, (int, float)) or \
+            (integer and not isinstance(node, int)) or not math.isfinite(node):
+        raise ConfigError(f"{key}={node!r}: must be {'an integer' if integer else 'a number'}")
+    bad = (lo is not None and (node <= lo if lo_open else node < lo)) or \
+          (hi is not None and (node >= hi if hi_open else node > hi))
+    if bad:
+        lb = "" if lo is None else ("(" if lo_open else "[") + f"{lo}"
+        ub = "" if hi is None else f"{hi}" + (")" if hi_open else "]")
+        raise ConfigError(f"{key}={node}: allowed range {lb or '(-inf'}, {ub or 'inf)'}")
+    return node

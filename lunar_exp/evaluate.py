@@ -32,7 +32,7 @@ def policy_config(cfg, which: str | None = None):
 
     which = which or cfg.policy
     act = cfg.task.action
-    if which not in BASELINES or (act.get("base", "nominal") == "nominal" and act.residual):
+    if which not in BASELINES or (act.base == "nominal" and act.residual):
         return cfg
     cfg = cfg.copy()
     with open_dict(cfg):

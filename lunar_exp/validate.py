@@ -7,45 +7,43 @@ from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from lunar_exp.config import ConfigError, check_number as _num
 from lunar_exp.envs.factory import PERIODIC_STREAMS, periodic_stream
+from lunar_exp.rl.algorithms.base import MAX_ENVS
 from lunar_exp.seeding import MAX_SEED
 from lunar_exp.sim import episode as E
 from lunar_exp.task.rewards import RewardFunction
 
 
-class ConfigError(ValueError):
-    """A malformed config; str() is a one-line message naming the offending key."""
-
-
-def _num(cfg, key: str, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
-    node = cfg
-    for part in key.split("."):
-        if not isinstance(node, DictConfig) or part not in node:
-            raise ConfigError(f"{key}: missing")
-        node = node[part]
-    if isinstance(node, bool) or not isinstance(node, (int, float)) or \
-            (integer and not isinstance(node, int)) or not math.isfinite(node):
-        raise ConfigError(f"{key}={node!r}: must be {'an integer' if integer else 'a number'}")
-    bad = (lo is not None and (node <= lo if lo_open else node < lo)) or \
-          (hi is not None and (node >= hi if hi_open else node > hi))
-    if bad:
-        lb = "" if lo is None else ("(" if lo_open else "[") + f"{lo}"
-        ub = "" if hi is None else f"{hi}" + (")" if hi_open else "]")
-        raise ConfigError(f"{key}={node}: allowed range {lb or '(-inf'}, {ub or 'inf)'}")
-    return node
-
-
 # Subtrees whose keys vary by design; each is checked by its own rules (the reward registry,
 # validate_randomization).
-_OPEN = ("reward.terms", "randomization", "scenario.randomization")
+_OPEN = ("reward.terms", "randomization", "scenario.randomization", "scenario.envelope")
 
 
-@functools.lru_cache(maxsize=2)
-def _reference(config_name: str) -> dict:
-    """The default composed config: the schema every key and type is checked against."""
+# Groups whose option names itself (`name:`): each option file is that option's schema, so a
+# second algorithm brings its own keys (conf/algo/NAME.yaml) instead of PPO's.
+_SELF_NAMED = ("algo", "controller")
+
+
+@functools.lru_cache(maxsize=16)
+def _reference(config_name: str, choices: tuple = ()) -> dict:
+    """The composed config of `choices` (group=option overrides; else the defaults): the schema
+    every key and type is checked against."""
     from lunar_exp.config import compose
 
-    return OmegaConf.to_container(compose([], config_name=config_name), resolve=True)
+    return OmegaConf.to_container(compose(list(choices), config_name=config_name), resolve=True)
+
+
+def _choices(data: dict) -> tuple:
+    """The group options a config's self-named groups select (those with an option file)."""
+    from lunar_exp.config import CONF_DIR
+
+    out = []
+    for group in _SELF_NAMED:
+        name = data.get(group, {}).get("name") if isinstance(data.get(group), dict) else None
+        if isinstance(name, str) and name.isidentifier() and (CONF_DIR / group / f"{name}.yaml").is_file():
+            out.append(f"{group}={name}")
+    return tuple(out)
 
 
 def _type_name(ref) -> str:
@@ -102,7 +100,7 @@ def check_schema(cfg, config_name: str = "config") -> None:
             elif not _matches(v, r):
                 raise ConfigError(f"{key}={v!r}: must be {_type_name(r)}")
 
-    walk(data, _reference(config_name), "")
+    walk(data, _reference(config_name, _choices(data)), "")
 
 
 def _pair(cfg_node, key: str):
@@ -182,17 +180,9 @@ def check_checkpoint(path, cfg, key: str) -> None:
                                   f"{ck['config']['algo'].get(k)}, this config has {mine}")
 
 
-COLLECTORS = ("auto", "batched", "torchrl")
-MATMUL_DTYPES = ("auto", "bfloat16", "float32")
-
-
 # Upper bounds where a value would exhaust memory or time before anything useful happens.
 MAX_PROTRUSIONS = 400          # arena geoms (stack-facts measured 40-400)
-MAX_ENVS = 4096                # parallel envs / evaluation episodes in one batch
-MAX_HIDDEN = 8192              # units per hidden layer
 DEVICES = ("auto", "cpu", "cuda")
-
-
 MAX_VIDEO_PX = 3840           # px of one picture's side (4K)
 MAX_VIDEO_EPISODES = 64
 MAX_GRID_LINES = 400          # per direction, drawn every frame
@@ -322,21 +312,15 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
                           f"({env.episode_steps * ct:.2f} s)")
     _num(cfg, "task.action.scale_deg", lo=0)
-    from lunar_exp.task.landing import BASES
-    base = task.action.get("base", "nominal")
-    if base not in BASES:
-        raise ConfigError(f"task.action.base={base!r}: allowed {list(BASES)}")
+    from lunar_exp.task.action import check as check_action
+    try:
+        base, space = check_action(task.action)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
     if base != "nominal" and not task.action.residual:
         raise ConfigError(f"task.action.base={base}: a base controller needs residual actions "
                           "(task.action.residual=true); end-to-end targets take base=nominal")
-    from lunar_exp.task.landing import SPACES
-    space = task.action.get("space", "joints")
-    if space not in SPACES:
-        raise ConfigError(f"task.action.space={space!r}: allowed {list(SPACES)}")
     if space == "gains":
-        if base != "impedance":
-            raise ConfigError(f"task.action.space=gains: modulates the base controller's gains; "
-                              f"needs task.action.base=impedance, not {base}")
         for key in ("stiffness_factor", "damping_factor"):
             _num(cfg, f"task.action.gains.{key}", lo=1, lo_open=True)
         _num(cfg, "task.action.gains.extension_range", lo=0, hi=0.5, lo_open=True)
@@ -393,52 +377,9 @@ def validate(cfg, config_name: str | None = None) -> None:
         _num(cfg, "seed", lo=0, hi=MAX_SEED, integer=True)
     if "eval" in cfg and "seed" in cfg.eval:
         _num(cfg, "eval.seed", lo=0, hi=MAX_SEED, integer=True)
-    if "algo" in cfg:
-        a = cfg.algo
-        from lunar_exp.rl.algorithms import ALGORITHMS, frames_per_batch
-        from lunar_exp.rl.algorithms.ppo import KL_STOPS, LR_SCHEDULES
-        if a.get("name") not in ALGORITHMS:
-            raise ConfigError(f"algo.name={a.get('name')!r}: allowed {sorted(ALGORITHMS)}")
-        if a.lr_schedule not in LR_SCHEDULES:
-            raise ConfigError(f"algo.lr_schedule={a.lr_schedule!r}: allowed {list(LR_SCHEDULES)}")
-        if a.kl_stop not in KL_STOPS:
-            raise ConfigError(f"algo.kl_stop={a.kl_stop!r}: allowed {list(KL_STOPS)}")
-        for k in ("rollout_length", "minibatch_size", "epochs", "total_frames",
-                  "collect_threads"):
-            _num(cfg, f"algo.{k}", lo=1, integer=True)
-        _num(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
-        if not a.hidden or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= MAX_HIDDEN
-                               for h in a.hidden):
-            raise ConfigError(f"algo.hidden={list(a.hidden)}: must be a non-empty list of layer "
-                              f"sizes in [1, {MAX_HIDDEN}]")
-        from lunar_exp.rl.models import ACTIVATIONS, CRITIC_INPUTS
-        if a.activation not in ACTIVATIONS:
-            raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
-        if a.get("critic_inputs", "observation") not in CRITIC_INPUTS:
-            raise ConfigError(f"algo.critic_inputs={a.critic_inputs!r}: allowed {list(CRITIC_INPUTS)}")
-        fpb = frames_per_batch(a)
-        per_batch = (f"algo.rollout_length={a.rollout_length} x algo.num_envs={a.num_envs} = "
-                     f"{fpb} frames per batch")
-        if not cfg.get("resume") and a.total_frames < 2 * fpb:
-            raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
-                              f"({per_batch}); the first batch only seeds the observation "
-                              "normalizer, so nothing would be trained")
-        if a.minibatch_size > fpb:
-            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than a batch "
-                              f"({per_batch})")
-        if a.matmul_dtype not in MATMUL_DTYPES:
-            raise ConfigError(f"algo.matmul_dtype={a.matmul_dtype!r}: allowed {list(MATMUL_DTYPES)}")
-        if a.collector not in COLLECTORS:
-            raise ConfigError(f"algo.collector={a.collector!r}: allowed {list(COLLECTORS)}")
-        if a.collector == "batched" and env.backend != "batched":
-            raise ConfigError(f"algo.collector=batched: needs env.backend=batched, not "
-                              f"{env.backend!r} (use algo.collector=auto or torchrl)")
-        for k in ("gamma", "gae_lambda"):
-            _num(cfg, f"algo.{k}", lo=0, hi=1)
-        for k in ("lr", "clip_epsilon", "init_std", "max_grad_norm", "target_kl", "reward_scale"):
-            _num(cfg, f"algo.{k}", lo=0, lo_open=True)
-        for k in ("entropy_coef", "value_coef"):
-            _num(cfg, f"algo.{k}", lo=0)
+    if "algo" in cfg:                          # the runner's keys and the algorithm's own
+        from lunar_exp.rl.algorithms import algorithm_class
+        algorithm_class(cfg.algo.get("name")).check_config(cfg)
     if "scenario" in cfg:
         from lunar_exp.envs.factory import scenario_randomization
         try:

@@ -101,7 +101,7 @@ BAD = [
 def test_a_base_controller_needs_residual_actions():
     with pytest.raises(ConfigError, match="task.action.base=impedance: a base controller needs"):
         validate(compose(["task.action.base=impedance", "task.action.residual=false"]))
-    validate(compose(["reward=end_to_end", "task.action.base=nominal"]))
+    validate(compose(["variant=end_to_end"]))
 
 
 def test_fast_collector_refused_on_the_composer_backend():

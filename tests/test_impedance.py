@@ -1,5 +1,5 @@
-"""The classical baseline (lunar_exp/rl/impedance.py): its law, its kinematics, and that the
-conf carries the gains its tuning found."""
+"""The classical baseline (lunar_exp/task/control.py, policy=impedance: lunar_exp/rl/impedance.py):
+its law, its kinematics, and that the conf carries the gains its tuning found."""
 import json
 import math
 from pathlib import Path
@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from lunar_exp.config import compose
-from lunar_exp.rl.impedance import GAINS, ImpedancePolicy, leg_jacobian
+from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
 
@@ -80,7 +80,7 @@ def test_leveling_extends_the_low_legs(cfg):
     """Rolled left side up (roll > 0 lifts +y corners), pitched nose down (pitch > 0 lowers
     +x corners): the low legs lengthen, the high ones shorten."""
     pol = ImpedancePolicy(cfg, {**IDENTITY, "attitude_gain": 1.0})
-    jac, hips = leg_jacobian(cfg)
+    hips = pol.hips.numpy()
     for axis, index in (("roll", 0), ("pitch", 1)):
         obs = torch.zeros(1, O.SIZE)
         obs[0, O.LAYOUT["foot_contact"]] = 1.0
@@ -159,13 +159,13 @@ def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
 
 
 def test_an_unknown_base_or_space_is_named(cfg):
-    from lunar_exp.task.landing import action_map
+    from lunar_exp.task.action import check
 
     for bad, key in ((["task.action.base=pid"], "task.action.base"),
                      (["task.action.space=torques"], "task.action.space"),
                      (["task.action.base=nominal", "task.action.space=gains"], "task.action.space")):
         with pytest.raises(ValueError, match=key):
-            action_map(compose(bad, config_name="evaluate"))
+            check(compose(bad, config_name="evaluate").task.action)
 
 
 def _gains_cfg(*over):
@@ -176,12 +176,19 @@ def _gains_cfg(*over):
 def test_a_gain_action_is_the_law_with_those_gains(cfg):
     """space=gains: a = 0 is the controller; a = +-1 in one gain on every leg is the law with
     that gain times its factor (or plus its range); one leg's action moves only that leg."""
-    from lunar_exp.rl.impedance import LEG_GAINS, GainModulation
+    from lunar_exp.task.control import LEG_GAINS, ControllerView, GainModulation
 
     gcfg = _gains_cfg("task.action.gains.stiffness_factor=1.5")
-    mod, tuned = GainModulation(gcfg), dict(gcfg.controller)
+    tuned = dict(gcfg.controller)
+    pol = ImpedancePolicy(gcfg, tuned)
+    modulation = GainModulation(pol.control, tuned, gcfg.task.action.gains)
+
+    def mod(obs, a):
+        view = ControllerView.from_observation(O.split(obs.numpy()))
+        return torch.from_numpy(modulation(view, a.numpy()))
+
     obs = _obs(np.random.default_rng(5), n=4, clearance=0.5)
-    law = ImpedancePolicy(gcfg, tuned).act(obs)
+    law = pol.act(obs)
     a = torch.zeros(4, len(N.LEGS), len(LEG_GAINS))
     # (float32 gains against the law's float ones: equal to rounding)
     torch.testing.assert_close(mod(obs, a.reshape(4, -1)), law, rtol=0, atol=1e-6)

@@ -20,7 +20,7 @@ def logic_at_start(cfg):
     env = make_composer_env(cfg, seed=0)
     env.reset()
     task = env.task
-    logic = LandingLogic(cfg, task.compiled.layout, batch=1)
+    logic = LandingLogic(cfg, task.compiled.layout, batch=1, legs=task.compiled.legs)
     sd0 = np.array(env.physics.data.sensordata)
     logic.reset(np.array([0]), sd0[None], [task.episode])
     return logic, task.compiled.layout, np.tile(sd0, (10, 1))[None]

@@ -10,7 +10,7 @@ from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
 from lunar_exp.task import terminations as T
 from lunar_exp.task.metrics import EpisodeMetrics, READS, peak_summary, summarize
-from lunar_exp.task.signals import SensorLayout
+from lunar_exp.sim.sensors import SensorLayout
 
 LIM = T.Limits(lin_abort=10.2, ang_abort=30.0, tilt=np.radians(20.0), divergence_velocity=100.0)
 

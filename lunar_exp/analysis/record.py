@@ -13,7 +13,7 @@ from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 from lunar_exp.sim import names as N
 from lunar_exp.sim.robot_params import body_mass
 from lunar_exp.task.geometry import quat_to_mat
-from lunar_exp.task.signals import SensorLayout
+from lunar_exp.sim.sensors import SensorLayout
 
 
 @dataclass

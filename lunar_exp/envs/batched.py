@@ -48,7 +48,7 @@ class BatchedLandingEnv(LandingEnvBase):
         self._cold = np.zeros((num_envs, self.models[0].nv))   # solver warm start per step
         self._out_state = np.zeros((num_envs, self.substeps, self.nstate))
         self._out_sens = np.zeros((num_envs, self.substeps, self.models[0].nsensordata))
-        self.logic = LandingLogic(cfg, self.layout, batch=num_envs)
+        self.logic = LandingLogic(cfg, self.layout, batch=num_envs, legs=compiled.legs)
         self.episodes = [None] * num_envs
         self._obs = None
         self._make_specs(self.logic.reward_fn.terms)

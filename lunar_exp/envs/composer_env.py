@@ -16,7 +16,8 @@ from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
 from lunar_exp.sim.model import build_arena, describe
 from lunar_exp.task import observations as O
-from lunar_exp.task.landing import LandingLogic, action_size
+from lunar_exp.task.action import action_size
+from lunar_exp.task.landing import LandingLogic
 
 
 class LandingTask(composer.Task):
@@ -52,7 +53,7 @@ class LandingTask(composer.Task):
 
     def after_compile(self, physics, random_state):
         self.compiled = describe(physics.model.ptr, self._cfg)
-        self.logic = LandingLogic(self._cfg, self.compiled.layout, batch=1)
+        self.logic = LandingLogic(self._cfg, self.compiled.layout, batch=1, legs=self.compiled.legs)
 
     def _observe(self, physics) -> np.ndarray:
         """(1, size) observations of the current physics state; composer probes observables

@@ -7,18 +7,17 @@ BACKENDS = ("batched", "composer")
 
 
 def scenario_randomization(cfg):
-    """The randomization an evaluation scenario runs: the training one with the scenario's
-    entries on top (tc1-3 fix mass, velocities, slope and protrusions)."""
-    over = cfg.scenario.get("randomization") or {}
+    """The randomization an evaluation scenario runs, absolute: its own envelope (the paper's,
+    conf/scenario/*.yaml) with its `randomization` entries on top, each replacing the envelope's
+    entry whole (tc1-3 fix mass, velocities, slope and protrusions). The training
+    randomization never enters: every training variant scores the same episodes."""
+    envelope = OmegaConf.to_container(cfg.scenario.envelope, resolve=True)
+    over = OmegaConf.to_container(cfg.scenario.randomization, resolve=True) or {}
     for k in over:
-        if k not in cfg.randomization:
+        if k not in envelope:
             raise ValueError(f"scenario.randomization.{k}: unknown randomization target; "
-                             f"known: {sorted(cfg.randomization)}")
-    # Each scenario entry replaces the training entry whole (a fixed value replaces a range).
-    merged = OmegaConf.to_container(cfg.randomization, resolve=True)
-    if over:
-        merged.update(OmegaConf.to_container(cfg.scenario.randomization, resolve=True))
-    return OmegaConf.create(merged)
+                             f"known: {sorted(envelope)}")
+    return OmegaConf.create({**envelope, **over})
 
 
 PERIODIC_STREAMS = ("tune", "eval")

@@ -23,7 +23,8 @@ from torchrl.envs import EnvBase
 
 from lunar_exp import seeding
 from lunar_exp.task import observations as O
-from lunar_exp.task.landing import CRITIC_STATE, DIAGNOSTICS, action_size
+from lunar_exp.task.action import action_size
+from lunar_exp.task.landing import CRITIC_STATE, DIAGNOSTICS
 
 DIAGNOSTIC_NAMES = tuple(DIAGNOSTICS)
 

@@ -25,9 +25,10 @@ MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
            "task.observation.extra",
            "task.action.residual", "task.action.scale_deg", "task.action.base",
            "task.action.space", "env.control_timestep", "env.physics_timestep")
-# The value a checkpoint from before a key existed was trained with.
-MEANING_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints",
-                    "task.observation.extra": []}
+# The value a checkpoint from before a key existed was trained with (checkpoint.upgrade).
+LEGACY_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints",
+                   "task.observation.extra": [], "algo.critic_inputs": "observation",
+                   "algo.matmul_dtype": "float32"}
 GAIN_RANGES = ("stiffness_factor", "damping_factor", "extension_range")   # task.action.gains
 
 
@@ -120,14 +121,12 @@ def load(path, cfg=None) -> dict:
     if not isinstance(ckpt, dict) or ckpt.get("format") not in READABLE:
         raise CheckpointError(f"checkpoint {path}: not a lunar_exp checkpoint of format "
                               f"{' or '.join(map(str, READABLE))}")
-    if ckpt["format"] == 1:
-        state = {k: ckpt.pop(k) for k in ("actor", "critic", "optimizer")}
-        ckpt.update(algorithm="ppo", state=state)
-    ours = layout_of(ckpt["config"].get("task", {}).get("observation", {})).sizes
+    ckpt = upgrade(ckpt)
+    ours = layout_of(OmegaConf.create(ckpt["config"]["task"]["observation"])).sizes
     if ckpt["observations"] != ours:
         raise CheckpointError(f"checkpoint {path}: trained on observations {ckpt['observations']}, "
                               f"this code has {ours} for its config")
-    if ckpt["algorithm"] != ckpt["config"].get("algo", {}).get("name"):
+    if ckpt["algorithm"] != ckpt["config"]["algo"]["name"]:
         raise CheckpointError(f"checkpoint {path}: algorithm {ckpt['algorithm']!r} does not match "
                               f"its config's algo.name")
     if cfg is not None and ckpt["robot_signature"] != robot_signature(cfg):
@@ -135,8 +134,8 @@ def load(path, cfg=None) -> dict:
                               "(robot.* differs); use the checkpoint's own config")
     if cfg is not None:
         for key in _meaning_keys(ckpt["config"]):
-            mine = _with_default(key, OmegaConf.select(cfg, key))
-            theirs = _with_default(key, _select(ckpt["config"], key))
+            mine = OmegaConf.select(cfg, key)
+            theirs = _select(ckpt["config"], key)
             mine = OmegaConf.to_container(mine, resolve=True) if OmegaConf.is_config(mine) else mine
             if mine != theirs:
                 raise CheckpointError(f"checkpoint {path}: trained with {key}={theirs}, this "
@@ -144,11 +143,27 @@ def load(path, cfg=None) -> dict:
     return ckpt
 
 
+def upgrade(ckpt: dict) -> dict:
+    """A checkpoint of any READABLE format -> the current one, in one place: format 1's
+    top-level networks go under "state", and config keys added since it was written get the
+    value it was trained with (LEGACY_DEFAULTS), so readers index ckpt["config"] directly."""
+    if ckpt["format"] == 1:
+        state = {k: ckpt.pop(k) for k in ("actor", "critic", "optimizer")}
+        ckpt.update(algorithm="ppo", state=state, format=FORMAT)
+    for key, value in LEGACY_DEFAULTS.items():
+        *parents, leaf = key.split(".")
+        node = ckpt["config"]
+        for part in parents:
+            node = node.setdefault(part, {})
+        node.setdefault(leaf, value)
+    return ckpt
+
+
 def _meaning_keys(config: dict) -> tuple[str, ...]:
     """MEANING, on base=impedance the controller's gains (a residual about the classical
     controller, or a modulation of its gains, means something only with them) and on
     space=gains what the action's range spans."""
-    from lunar_exp.rl.impedance import GAINS
+    from lunar_exp.task.control import GAINS
 
     based = _select(config, "task.action.base") == "impedance"
     gains = _select(config, "task.action.space") == "gains"
@@ -163,16 +178,12 @@ def is_meaning_key(key: str) -> bool:
     return key in MEANING or key.startswith(("controller.", "task.action.gains."))
 
 
-def _with_default(key: str, value):
-    return MEANING_DEFAULTS.get(key) if value is None else value
-
-
 def meaning_overrides(config: dict) -> list[str]:
     """A checkpoint's config -> the Hydra overrides of what gives its actions their meaning
     (`_meaning_keys`): an env built with them is one the policy was trained for."""
     out = []
     for key in _meaning_keys(config):
-        value = _with_default(key, _select(config, key))
+        value = _select(config, key)
         if value is not None:
             out.append(f"{key}={str(value).lower() if isinstance(value, bool) else value}")
     return out

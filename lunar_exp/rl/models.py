@@ -168,7 +168,7 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
     whose mode at initialization is ~0: the untrained policy is the nominal posture. The
     critic reads the observation, or with algo.critic_inputs=privileged also the env's
     "critic_state" (its own normalizer: `critic.privileged_normalizer`). The hidden layers
-    compute in algo.matmul_dtype (configs from before it existed: float32)."""
+    compute in algo.matmul_dtype."""
     norm = ObsNormalizer(n_obs)
     act = ACTIVATIONS[algo_cfg.activation]
     encode = TensorDictModule(ObsEncoder(norm), in_keys=[OBS_KEY], out_keys=["obs_vec"])
@@ -186,7 +186,7 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
         TensorDictSequential(encode, loc_scale), in_keys=["loc", "scale"], out_keys=["action"],
         distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
         return_log_prob=True)
-    inputs = algo_cfg.get("critic_inputs", "observation")
+    inputs = algo_cfg.critic_inputs
     if inputs not in CRITIC_INPUTS:
         raise ValueError(f"algo.critic_inputs={inputs!r}: allowed {list(CRITIC_INPUTS)}")
     privileged, critic_encode, critic_key, n_critic = None, encode, "obs_vec", n_obs
@@ -202,7 +202,7 @@ def build_actor_critic(algo_cfg, n_obs: int, n_act: int = N_JOINTS, device="cpu"
     critic = TensorDictSequential(critic_encode, ValueOperator(value_net, in_keys=[critic_key]))
     critic.privileged_normalizer = privileged
     actor, critic = actor.to(device), critic.to(device)
-    dtype = resolve_matmul_dtype(algo_cfg.get("matmul_dtype", "float32"), device)
+    dtype = resolve_matmul_dtype(algo_cfg.matmul_dtype, device)
     set_matmul_dtype(actor, dtype)
     set_matmul_dtype(critic, dtype)
     return actor, critic, norm

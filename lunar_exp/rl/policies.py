@@ -29,7 +29,7 @@ def checkpoint_policy(path, cfg=None):
     from lunar_exp.task import observations as O
 
     ck = ckpt_io.load(path, cfg)
-    from lunar_exp.task.landing import action_size
+    from lunar_exp.task.action import action_size
 
     config = OmegaConf.create(ck["config"])
     algo = make_algorithm(config.algo, O.layout_of(config.task.observation).size, "cpu",

@@ -18,9 +18,10 @@ from lunar_exp.config import substeps
 from lunar_exp.sim import names as N
 from lunar_exp.sim.episode import Episode, apply_episode, place_robot
 from lunar_exp.sim.robot import LunarQuadruped
+from lunar_exp.sim.robot_params import nominal_posture
 from lunar_exp.sim.surface import BURIED_DEPTH
 from lunar_exp.sim.terrain import LunarTerrain
-from lunar_exp.task.signals import SensorLayout
+from lunar_exp.sim.sensors import SensorLayout
 
 
 class ModelIndex:
@@ -79,6 +80,40 @@ class CompiledModel:
     layout: SensorLayout
     calibration: float          # N/m of foot-soil stiffness per unit of direct solref stiffness
     substeps: int               # physics steps per control step
+    legs: "LegGeometry"         # the classical controller's kinematics (lunar_exp.task.control)
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """What the classical controller needs of the robot's legs at the nominal posture."""
+    jacobian: np.ndarray        # (4, 2) d(foot height in the body frame)/d(hip pitch, knee pitch)
+    hips: np.ndarray            # (4, 2) each hip's (x, y) in the body frame, m
+
+
+def leg_geometry(model: mujoco.MjModel, index: ModelIndex, robot_cfg) -> LegGeometry:
+    """The Jacobian by central differences on this compiled model (kinematics only: the episode
+    edits of a copy change no joint or body placement) and the hips' positions."""
+    data = mujoco.MjData(model)
+    q_nom = nominal_posture(robot_cfg)
+
+    def feet(q):
+        data.qpos[:] = model.qpos0
+        data.qpos[index.joint_qpos] = q
+        mujoco.mj_kinematics(model, data)
+        rot = data.xmat[index.torso].reshape(3, 3)
+        return (data.site_xpos[index.foot_sites] - data.xpos[index.torso]) @ rot
+
+    h = 1e-4
+    jac = np.zeros((len(N.LEGS), 2))
+    for leg in range(len(N.LEGS)):
+        for col, kind in enumerate(("hip_pitch", "knee_pitch")):
+            dq = np.zeros(N.N_JOINTS)
+            dq[N.JOINTS.index(f"{N.LEGS[leg]}_{kind}")] = h
+            jac[leg, col] = (feet(q_nom + dq)[leg, 2] - feet(q_nom - dq)[leg, 2]) / (2 * h)
+    # The hips sit at the body's bottom corners (robot.leg.hip_inset in from them).
+    lx, ly = (0.5 * s - robot_cfg.leg.hip_inset for s in robot_cfg.body.size[:2])
+    hips = np.array([[sx * lx, sy * ly] for sx, sy in (N.LEG_SIGNS[leg] for leg in N.LEGS)])
+    return LegGeometry(jacobian=jac, hips=hips)
 
 
 def build_arena(cfg) -> LunarTerrain:
@@ -94,7 +129,8 @@ def describe(model: mujoco.MjModel, cfg) -> CompiledModel:
     return CompiledModel(model=model, index=index,
                          layout=SensorLayout.from_model(model, index.prefix),
                          calibration=calibrate_contact(model, cfg.robot),
-                         substeps=substeps(cfg.env))
+                         substeps=substeps(cfg.env),
+                         legs=leg_geometry(model, index, cfg.robot))
 
 
 def build_model(cfg) -> CompiledModel:

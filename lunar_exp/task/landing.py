@@ -15,11 +15,14 @@ from lunar_exp.config import plain, substeps
 from lunar_exp.sim import names as N
 from lunar_exp.sim import robot_params as R
 from lunar_exp.task import geometry as G
+from lunar_exp.task.action import action_map, action_size
+from lunar_exp.task.control import VIEW, ControllerView
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
 from lunar_exp.task.impact import measure as impact_measure, windowed
 from lunar_exp.task.rewards import RewardFunction, StepContext
-from lunar_exp.task.signals import SensorLayout, Signals, extract
+from lunar_exp.sim.sensors import SensorLayout
+from lunar_exp.task.signals import Signals, extract
 from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failure_cause
 
 PHASES = ("contact_preparation", "energy_dissipation", "stabilization")
@@ -85,60 +88,11 @@ class StepResult:
     info: dict               # DIAGNOSTICS
 
 
-BASES = ("nominal", "impedance")
-SPACES = ("joints", "gains")
-
-
-def action_size(cfg) -> int:
-    """The policy's action dimension: 12 joint residuals or targets (task.action.space=joints),
-    or per leg its LEG_GAINS modulations (gains)."""
-    if cfg.task.action.get("space", "joints") == "gains":
-        from lunar_exp.rl.impedance import LEG_GAINS
-        return len(N.LEGS) * len(LEG_GAINS)
-    return N.N_JOINTS
-
-
-def action_map(cfg):
-    """task.action.{base, space} -> None (the policy's action is the joint action: about the
-    nominal posture, the paper's residual, or end-to-end targets) or a function (observation
-    (B, D), action (B, A)) -> the joint action applied (B, 12), saturated: with base=impedance
-    the classical controller of conf/controller plus the policy's action (space=joints, a
-    residual policy on a classical one; docs/formulation.md "Residual base"), or its law with
-    the gains the action modulates (space=gains; "Variable impedance")."""
-    act = cfg.task.action
-    base, space = act.get("base", "nominal"), act.get("space", "joints")
-    if base not in BASES:
-        raise ValueError(f"task.action.base={base!r}: allowed {list(BASES)}")
-    if space not in SPACES:
-        raise ValueError(f"task.action.space={space!r}: allowed {list(SPACES)}")
-    if base == "nominal":
-        if space != "joints":
-            raise ValueError(f"task.action.space={space}: modulates a base controller's gains; "
-                             "needs task.action.base=impedance")
-        return None
-    import torch
-
-    from lunar_exp.rl.impedance import GainModulation, ImpedancePolicy   # policy=impedance's law
-
-    if space == "gains":
-        modulated = GainModulation(cfg)
-
-        def apply(obs: np.ndarray, a: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
-                out = modulated(torch.from_numpy(obs), torch.from_numpy(a).float())
-            return out.numpy().astype(np.float64)
-        return apply
-    law = ImpedancePolicy(cfg, cfg.controller)
-
-    def apply(obs: np.ndarray, a: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            base_action = law.act(torch.from_numpy(obs)).numpy().astype(np.float64)
-        return np.clip(a + base_action, -1.0, 1.0)
-    return apply
-
-
 class LandingLogic:
-    def __init__(self, cfg, layout: SensorLayout, batch: int):
+    """layout: the model's sensordata layout; legs: its sim/model.LegGeometry (the classical
+    controller's kinematics, read when task.action.base=impedance)."""
+
+    def __init__(self, cfg, layout: SensorLayout, batch: int, legs=None):
         # Plain attribute copies of the config read in the hot path: OmegaConf attribute
         # access costs ~20 % of a batched step.
         self.task_cfg = plain(cfg.task)
@@ -160,9 +114,11 @@ class LandingLogic:
         self.tilt = np.tile(np.eye(3), (batch, 1, 1))
         self.rocks = np.zeros((batch, k, 4))
         self.episode_params = np.zeros((batch, len(CRITIC_EPISODE)))
-        self.action_map = action_map(cfg)
-        self.action_size = action_size(cfg)
         self.obs_layout = O.layout_of(cfg.task.observation)
+        if legs is None and cfg.task.action.base != "nominal":
+            raise ValueError("task.action.base=impedance: LandingLogic needs the model's legs")
+        self.action_map = action_map(cfg, legs)
+        self.action_size = action_size(cfg)
         self._alloc()
 
     # ---- state -------------------------------------------------------------------------
@@ -182,16 +138,16 @@ class LandingLogic:
         self.min_clearance = np.full(B, np.inf)
         self.step_force = np.zeros((B, 4))   # mean foot normal force over the last step
         self.step_specific_force = np.zeros((B, 3))   # mean accelerometer reading, world
-        self.last_obs = np.zeros((B, self.obs_layout.size), dtype=np.float32)   # action_map's
+        self.view = ControllerView.of(**{k: np.zeros((B, n)) for k, n in VIEW.items()})
         self._mapped = None       # (action, applied action) of this step's joint_targets
 
     def applied_action(self, action: np.ndarray) -> np.ndarray:
         """The policy's action in [-1, 1] -> the joint action applied (action_map), from the
-        observation the policy acted on."""
+        controller view of the state the policy acted on."""
         a = np.clip(action, -1.0, 1.0)
         if self.action_map is None:
             return a
-        return self.action_map(self.last_obs, a)
+        return self.action_map(self.view, a)
 
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
@@ -263,16 +219,22 @@ class LandingLogic:
         return sig.lin_acc.mean(1) + np.array([0.0, 0.0, self.gravity])
 
     def _observe(self, sig: Signals, geo: G.Geometry, rows) -> np.ndarray:
+        contact = self._contact(sig)
+        joint_dev = sig.joint_pos - self.q_nom
+        if self.action_map is not None:       # the controller reads the terrain frame, always
+            view = ControllerView.of(clearance=geo.clearance, roll_pitch=geo.roll_pitch,
+                                     ang_vel=sig.ang_vel, joint_dev=joint_dev,
+                                     joint_vel=sig.joint_vel, contact=contact)
+            for k in VIEW:
+                getattr(self.view, k)[rows] = getattr(view, k)
         if self.task_cfg.observation.frame == "world":
             # Ablation: the same quantities in the world frame (no terrain awareness).
             geo = G.world_geometry(geo, sig.pos, sig.lin_vel, self.body_size)
-        obs = self.obs_layout.observe(O.ObservationContext(
-            geo=geo, sig=sig, joint_dev=sig.joint_pos - self.q_nom, contact=self._contact(sig),
+        return self.obs_layout.observe(O.ObservationContext(
+            geo=geo, sig=sig, joint_dev=joint_dev, contact=contact,
             step_force=self.step_force[rows], peak_lin_acc=self.peak_lin[rows],
             peak_ang_acc=self.peak_ang[rows],
             specific_force=self.step_specific_force[rows]))
-        self.last_obs[rows] = obs
-        return obs
 
     def _touchdown(self, sig: Signals, geo: G.Geometry):
         """Touchdown bookkeeping: first-contact speed and clearance, leg stroke since, the

@@ -105,7 +105,7 @@ class ObservationLayout:
 
 def layout_of(observation_cfg) -> ObservationLayout:
     """The layout a config's task.observation selects."""
-    return ObservationLayout(tuple(observation_cfg.get("extra", None) or ()))
+    return ObservationLayout(tuple(observation_cfg.extra))
 
 
 PAPER = ObservationLayout()

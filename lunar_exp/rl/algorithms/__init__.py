@@ -1,42 +1,16 @@
 """Learning algorithms, chosen by `algo.name`. An algorithm owns its networks, optimizer and
-update; the runner (lunar_exp.rl.runner) owns the loop and calls only what `Algorithm` lists.
-A new algorithm is one module here, one entry in ALGORITHMS and one conf/algo/*.yaml."""
+update; the runner (lunar_exp.rl.runner) owns the loop and calls only what `base.Algorithm`
+lists. A new algorithm is one module here (a class with `check_config` for its own keys), one
+entry in ALGORITHMS (or `register`) and one conf/algo/NAME.yaml, which is also its schema
+(lunar_exp.validate checks cfg.algo against the file its name selects)."""
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Callable
 
 import torch
-from tensordict import TensorDict
-from tensordict.nn import TensorDictModule
 
+from lunar_exp.rl.algorithms.base import Algorithm, TrainingDiverged, frames_per_batch  # noqa: F401
 from lunar_exp.sim.names import N_JOINTS
-
-
-class TrainingDiverged(FloatingPointError):
-    """A non-finite loss or gradient: the update was not applied, the networks are as they were
-    before this batch. str() is one line naming the quantity and the iteration."""
-
-
-class Algorithm(Protocol):
-    name: str
-
-    def collection_policy(self) -> TensorDictModule:
-        """The exploring policy collectors call (observation -> action and what update reads)."""
-
-    def evaluation_policy(self) -> TensorDictModule:
-        """The deterministic policy evaluation and export use (observation -> action)."""
-
-    def set_progress(self, fraction: float) -> float:
-        """Before each update: the run is `fraction` of the way through its frames; -> the
-        learning rate it will use (its schedule)."""
-
-    def update(self, batch: TensorDict) -> dict:
-        """Learn from one collected batch [N, T] (rewards unscaled); returns loss statistics
-        for the log (empty when the batch was used otherwise, e.g. to seed a normalizer)."""
-
-    def state_dict(self) -> dict: ...
-
-    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None: ...
 
 
 def _ppo():
@@ -44,18 +18,29 @@ def _ppo():
     return PPO
 
 
-ALGORITHMS = {"ppo": _ppo}
+def _a2c():
+    from lunar_exp.rl.algorithms.a2c import A2C
+    return A2C
 
 
-def frames_per_batch(algo_cfg) -> int:
-    """Frames collected per update: algo.rollout_length steps of each of algo.num_envs envs (the
-    paper's table gives the rollout length per env, as Stable-Baselines3's n_steps)."""
-    return int(algo_cfg.rollout_length) * int(algo_cfg.num_envs)
+# name -> a function returning the class (imported on first use: validating a config does not
+# pull in every algorithm's dependencies)
+ALGORITHMS: dict[str, Callable[[], type]] = {"ppo": _ppo, "a2c": _a2c}
+
+
+def register(name: str, cls: type) -> None:
+    """Add an algorithm class under `name` (an extension, or a test)."""
+    ALGORITHMS[name] = lambda: cls
+
+
+def algorithm_class(name) -> type:
+    if name not in ALGORITHMS:
+        from lunar_exp.config import ConfigError
+        raise ConfigError(f"algo.name={name!r}: allowed {sorted(ALGORITHMS)}")
+    return ALGORITHMS[name]()
 
 
 def make_algorithm(algo_cfg, obs_size: int, device: torch.device,
                    action_size: int = N_JOINTS) -> Algorithm:
-    """action_size: lunar_exp.task.landing.action_size of the env it acts in."""
-    if algo_cfg.name not in ALGORITHMS:
-        raise ValueError(f"algo.name={algo_cfg.name!r}: allowed {sorted(ALGORITHMS)}")
-    return ALGORITHMS[algo_cfg.name]()(algo_cfg, obs_size, device, action_size)
+    """action_size: lunar_exp.task.action.action_size of the env it acts in."""
+    return algorithm_class(algo_cfg.name)(algo_cfg, obs_size, device, action_size)

@@ -10,7 +10,9 @@ from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lunar_exp.rl.algorithms import TrainingDiverged
+from lunar_exp.config import ConfigError, check_number
+from lunar_exp.rl.algorithms.base import (TrainingDiverged, batch_text, check_collection,
+                                          check_networks, frames_per_batch)
 from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
 from lunar_exp.sim.names import N_JOINTS
 
@@ -24,6 +26,27 @@ SB3_KL_FACTOR = 1.5      # minibatch: SB3 stops at 1.5 x target_kl
 
 class PPO:
     name = "ppo"
+
+    @staticmethod
+    def check_config(cfg) -> None:
+        check_collection(cfg)
+        check_networks(cfg)
+        a = cfg.algo
+        if a.lr_schedule not in LR_SCHEDULES:
+            raise ConfigError(f"algo.lr_schedule={a.lr_schedule!r}: allowed {list(LR_SCHEDULES)}")
+        if a.kl_stop not in KL_STOPS:
+            raise ConfigError(f"algo.kl_stop={a.kl_stop!r}: allowed {list(KL_STOPS)}")
+        for k in ("minibatch_size", "epochs"):
+            check_number(cfg, f"algo.{k}", lo=1, integer=True)
+        if a.minibatch_size > frames_per_batch(a):
+            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than a batch "
+                              f"({batch_text(a)})")
+        for k in ("gamma", "gae_lambda"):
+            check_number(cfg, f"algo.{k}", lo=0, hi=1)
+        for k in ("lr", "clip_epsilon", "max_grad_norm", "target_kl", "reward_scale"):
+            check_number(cfg, f"algo.{k}", lo=0, lo_open=True)
+        for k in ("entropy_coef", "value_coef"):
+            check_number(cfg, f"algo.{k}", lo=0)
 
     def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
         self.cfg = algo_cfg

@@ -1,0 +1,94 @@
+"""What every algorithm provides (the runner calls only this) and the config keys every
+algorithm shares: the runner's collection keys and, for actor-critic ones, the networks'."""
+from __future__ import annotations
+
+from typing import Protocol
+
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+
+from lunar_exp.config import ConfigError, check_number
+
+COLLECTORS = ("auto", "batched", "torchrl")
+MATMUL_DTYPES = ("auto", "bfloat16", "float32")
+MAX_ENVS = 4096                # parallel envs / evaluation episodes in one batch
+MAX_HIDDEN = 8192              # units per hidden layer
+
+
+class TrainingDiverged(FloatingPointError):
+    """A non-finite loss or gradient: the update was not applied, the networks are as they were
+    before this batch. str() is one line naming the quantity and the iteration."""
+
+
+class Algorithm(Protocol):
+    name: str
+
+    @staticmethod
+    def check_config(cfg) -> None:
+        """Refuse a bad value of this algorithm's own keys (cfg.algo.*) with a ConfigError
+        naming the key; runs before anything is built (lunar_exp.validate)."""
+
+    def collection_policy(self) -> TensorDictModule:
+        """The exploring policy collectors call (observation -> action and what update reads)."""
+
+    def evaluation_policy(self) -> TensorDictModule:
+        """The deterministic policy evaluation and export use (observation -> action)."""
+
+    def set_progress(self, fraction: float) -> float:
+        """Before each update: the run is `fraction` of the way through its frames; -> the
+        learning rate it will use (its schedule)."""
+
+    def update(self, batch: TensorDict) -> dict:
+        """Learn from one collected batch [N, T] (rewards unscaled); returns loss statistics
+        for the log (empty when the batch was used otherwise, e.g. to seed a normalizer)."""
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None: ...
+
+
+def frames_per_batch(algo_cfg) -> int:
+    """Frames collected per update: algo.rollout_length steps of each of algo.num_envs envs (the
+    paper's table gives the rollout length per env, as Stable-Baselines3's n_steps)."""
+    return int(algo_cfg.rollout_length) * int(algo_cfg.num_envs)
+
+
+def check_collection(cfg) -> None:
+    """The keys the runner reads of every algorithm: envs, rollout, budget, collector."""
+    a = cfg.algo
+    for k in ("rollout_length", "total_frames", "collect_threads"):
+        check_number(cfg, f"algo.{k}", lo=1, integer=True)
+    check_number(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
+    fpb = frames_per_batch(a)
+    if not cfg.get("resume") and a.total_frames < 2 * fpb:
+        raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
+                          f"({batch_text(a)}); the first batch only seeds the observation "
+                          "normalizer, so nothing would be trained")
+    if a.collector not in COLLECTORS:
+        raise ConfigError(f"algo.collector={a.collector!r}: allowed {list(COLLECTORS)}")
+    if a.collector == "batched" and cfg.env.backend != "batched":
+        raise ConfigError(f"algo.collector=batched: needs env.backend=batched, not "
+                          f"{cfg.env.backend!r} (use algo.collector=auto or torchrl)")
+
+
+def batch_text(a) -> str:
+    return (f"algo.rollout_length={a.rollout_length} x algo.num_envs={a.num_envs} = "
+            f"{frames_per_batch(a)} frames per batch")
+
+
+def check_networks(cfg) -> None:
+    """The keys of lunar_exp.rl.models.build_actor_critic (actor-critic algorithms)."""
+    from lunar_exp.rl.models import ACTIVATIONS, CRITIC_INPUTS
+
+    a = cfg.algo
+    if not a.hidden or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= MAX_HIDDEN
+                           for h in a.hidden):
+        raise ConfigError(f"algo.hidden={list(a.hidden)}: must be a non-empty list of layer "
+                          f"sizes in [1, {MAX_HIDDEN}]")
+    if a.activation not in ACTIVATIONS:
+        raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
+    if a.critic_inputs not in CRITIC_INPUTS:
+        raise ConfigError(f"algo.critic_inputs={a.critic_inputs!r}: allowed {list(CRITIC_INPUTS)}")
+    if a.matmul_dtype not in MATMUL_DTYPES:
+        raise ConfigError(f"algo.matmul_dtype={a.matmul_dtype!r}: allowed {list(MATMUL_DTYPES)}")
+    check_number(cfg, "algo.init_std", lo=0, lo_open=True)
