@@ -18,7 +18,7 @@ For each evaluation episode (eval seed stream, as lunar_exp.evaluate draws them)
   what precedes it (the posture, the legs' speed) is all a policy can shape.
 
 Run: python -m studies.impact_bound [--episodes 64] [--scenario random]
-       [--checkpoint policies/residual_rollout32k.pt] [--out DIR]
+       [--checkpoint policies/residual_rollout32k.pt] [--max-steps N] [--out DIR]
 Writes studies/results/impact_bound_<scenario>.{json,md} (with their provenance).
 """
 from __future__ import annotations
@@ -84,6 +84,8 @@ def main(argv=None):
     p.add_argument("--scenario", default="random")
     p.add_argument("--checkpoint", default="policies/residual_rollout32k.pt")
     p.add_argument("--onset-ms", type=float, default=10.0)
+    p.add_argument("--max-steps", type=int,
+                   help="record at most N control steps of each episode (default: all)")
     add_output_options(p)
     args = p.parse_args(argv)
 
@@ -102,7 +104,7 @@ def main(argv=None):
     for which in ("nominal", "impedance", args.checkpoint):
         policy, desc = load_policy(cfg, which)
         rows = [episode_row(record_episode(policy_config(cfg, which), policy, rand, seed=cfg.seed,
-                                           purpose="eval", stream=i),
+                                           purpose="eval", stream=i, max_steps=args.max_steps),
                             float(cfg.task.success.min_clearance), onset_substeps,
                             float(cfg.env.physics_timestep))
                 for i in range(args.episodes)]

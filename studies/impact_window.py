@@ -39,14 +39,15 @@ def score(which: str, scenario: str, window: str, threads: int, episodes: int) -
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoints", default="policies/residual_rollout32k.pt")
+    p.add_argument("--checkpoints", default="policies/residual_rollout32k.pt",
+                   help="learned policies, comma-separated ('': the baselines only)")
     p.add_argument("--scenarios", default="random,tc1,tc2,tc3")
     p.add_argument("--parallel", type=int, default=2)
     p.add_argument("--episodes", type=int, help="per scenario (default: the headline's)")
     add_output_options(p)
     args = p.parse_args(argv)
     episodes = {sc: args.episodes or n for sc, n in EPISODES.items()}
-    names = ["nominal", "impedance", *args.checkpoints.split(",")]
+    names = ["nominal", "impedance", *filter(None, args.checkpoints.split(","))]
     scenarios = args.scenarios.split(",")
     for sc in scenarios:
         if sc not in EPISODES:

@@ -381,7 +381,7 @@ def main(argv=None):
         chosen.update({g: np.array([e["gains"][g] for e in eps]) for g in GAINS})
     drawn = drawn_parameters(cfg, n)
     follows = {y: {d: float(spearmanr(v, x)[0]) for d, x in drawn.items()}
-               for y, v in chosen.items()}
+               for y, v in chosen.items()} if n > 2 else {}     # a rank needs a few episodes
     result = {"setup": {**setup, "family": family, "episodes": n, "stream": "eval",
                         "eval_seed": 0, "checkpoint": args.checkpoint,
                         **({"search_bounds": SEARCH} if family == "gains" else

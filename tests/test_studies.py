@@ -105,3 +105,186 @@ def test_the_study_tooling_left_the_package():
 
     assert not hasattr(impedance, "ScheduledOffsets")
     assert not hasattr(impedance, "ContactClock")
+
+
+# ------------------------------------------------------------------ smoke runs of the studies
+# Each runs the study's main() in this process on a tiny budget (one or two episodes, one
+# worker: no spawned processes), its results and caches in tmp_path.
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["gains", "schedule"])
+def test_oracle_smoke(tmp_path, family):
+    from studies import oracle
+
+    oracle.main(["--family", family, "--episodes", "1", "--population", "2", "--generations",
+                 "1", "--control-episodes", "1", "--neighbours", "2", "--workers", "1",
+                 "--checkpoint", "", "--out", str(tmp_path), "--runs", str(tmp_path)])
+    r = _result(tmp_path, f"oracle_{family}")
+    assert len(r["episodes"]) == 1 and set(r["summary"]) == {"oracle", "impedance", "nominal"}
+    # the oracle keeps the tuned point unless it finds better: never worse than the tuned law
+    e = r["episodes"][0]
+    assert e["oracle"]["peak_lin_acc"] <= e["tuned"]["peak_lin_acc"] + 1e-9
+    assert (tmp_path / f"oracle_{family}" / "episodes.json").is_file()
+
+
+def test_late_oracle_smoke(tmp_path):
+    from studies import late_oracle
+
+    late_oracle.main(["--family", "gains", "--episodes", "1", "--delays", "start,0",
+                      "--neighbours", "2", "--population", "2", "--workers", "1",
+                      "--out", str(tmp_path), "--runs", str(tmp_path)])
+    r = _result(tmp_path, "late_oracle_gains")
+    assert r["setup"]["source"] == "studies/results/oracle_gains.json"
+    assert {"oracle from the start", "oracle from contact + 0 steps"} <= set(r["summary"])
+
+
+@pytest.mark.slow
+def test_scheduled_gains_smoke(tmp_path):
+    from studies import scheduled_gains
+
+    scheduled_gains.main(["--fit-episodes", "3", "--episodes", "4", "--out", str(tmp_path)])
+    r = _result(tmp_path, "scheduled_gains")
+    assert r["setup"]["fitted_episodes"] == 3 and r["setup"]["held_out_episodes"] == [3, 4]
+    assert set(r["laws"]) == {"tuned", "oracle mean (one law)", "scheduled on o_0"}
+    assert r["laws"]["tuned"]["over_tuned"] == 1.0
+
+
+@pytest.mark.slow
+def test_touchdown_lengths_smoke(tmp_path):
+    from studies import touchdown_lengths
+
+    touchdown_lengths.main(["--fit-episodes", "2", "--episodes", "3", "--out", str(tmp_path)])
+    r = _result(tmp_path, "touchdown_lengths")
+    assert r["setup"]["fitted_samples"] == 8                  # 2 episodes x 4 legs
+    assert "oracle's touchdown lengths, episodes 0-1 (the oracle's)" in r["laws"]
+
+
+def test_impact_bound_smoke(tmp_path):
+    from studies import impact_bound
+
+    impact_bound.main(["--episodes", "1", "--scenario", "tc1", "--max-steps", "40",
+                       "--checkpoint", SHIPPED, "--out", str(tmp_path)])
+    r = _result(tmp_path, "impact_bound_tc1")
+    assert len(r["policies"]) == 3
+    for p in r["policies"].values():
+        s = p["summary"]
+        assert s["bound_strike"]["median"] <= s["peak"]["median"] or s["success"] < 1
+
+
+@pytest.mark.slow
+def test_impact_window_smoke(tmp_path):
+    from studies import impact_window
+
+    impact_window.main(["--checkpoints", "", "--scenarios", "tc1", "--episodes", "1",
+                        "--parallel", "1", "--out", str(tmp_path)])
+    r = _result(tmp_path, "impact_window")
+    assert {(x["policy"], x["window"]) for x in r["results"]} == {
+        (p, w) for p in ("nominal", "impedance") for w in impact_window.WINDOWS}
+
+
+def test_peak_sources_smoke(tmp_path):
+    from studies import peak_sources
+
+    peak_sources.main(["--episodes", "1", "--variants", "as configured", "--out", str(tmp_path)])
+    r = _result(tmp_path, "peak_sources")
+    assert [x["policy"] for x in r["rows"]] == ["nominal", "impedance", "stroke-scheduled"]
+
+
+def test_reward_alignment_smoke(tmp_path):
+    from studies import reward_alignment
+
+    reward_alignment.main(["--episodes", "1", "--variant", "peak_led", "--policy", "nominal",
+                           "--policy", "impedance", "--out", str(tmp_path)])
+    r = _result(tmp_path, "reward_alignment")
+    assert list(r["table"]) == ["peak_led"]
+    assert set(r["table"]["peak_led"]["policies"]) == {"nominal", "impedance"}
+
+
+def test_residual_size_smoke(tmp_path):
+    from studies import residual_size
+
+    residual_size.main(["--checkpoint", SHIPPED, "--scenarios", "tc1", "--episodes", "1",
+                        "--steps", "20", "--out", str(tmp_path)])
+    r = _result(tmp_path, "residual_size")
+    assert 0.0 <= r["scenarios"]["tc1"]["mean_abs"] <= 1.0
+
+
+@pytest.mark.slow
+def test_checkpoint_selection_smoke(tmp_path):
+    from studies import checkpoint_selection
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for name in ("iter_000002.pt", "final.pt"):
+        shutil.copy(ROOT / SHIPPED, run / "checkpoints" / name)
+    checkpoint_selection.main([str(run), "--val", "1", "--test", "1",
+                               "--out", str(tmp_path / "out")])
+    r = _result(tmp_path / "out", "checkpoint_selection")
+    picks = next(iter(r["runs"].values()))["picks"]
+    assert set(picks) == set(checkpoint_selection.RULES) and picks["final"] == "final"
+    assert (run / "selection_cache.json").is_file()
+
+
+@pytest.mark.slow
+def test_formulation_ablation_smoke(tmp_path):
+    """One training run of 1,024 frames (the smoke preset, one update) and its report."""
+    from studies import formulation_ablation
+
+    formulation_ablation.main(["--study", "paper_lr", "--seeds", "0", "--frames", "1024",
+                               "--launcher", "basic", "--sweep-dir", str(tmp_path / "sweep"),
+                               "--out", str(tmp_path), "+experiment=smoke", "eval.episodes=2",
+                               "eval.every=1"])
+    _provenance(tmp_path / "paper_lr" / "report.md")
+    _provenance(tmp_path / "paper_lr" / "report.json")
+
+
+# ------------------------------------------------------------------ the paper's experiments
+
+def test_drop_test_smoke(tmp_path):
+    from experiments import drop_test
+
+    drop_test.main(["--cases", "0.3:0", "--out", str(tmp_path), "--doc",
+                    str(tmp_path / "drop_test.md"), "env.episode_steps=50"])
+    data = json.loads((tmp_path / "drop_test.json").read_text())
+    assert _provenance(tmp_path / "drop_test.json")["config_hash"]
+    (case,) = data["cases"]
+    assert case["vertical_velocity"] == 0.3 and case["slope_deg"] == 0.0
+    assert "| 0.3 | 0 deg |" in (tmp_path / "drop_test.md").read_text()
+
+
+def test_test_conditions_smoke(tmp_path):
+    from experiments import test_conditions
+
+    test_conditions.main(["--scenarios", "tc1", "--max-steps", "40", "--out", str(tmp_path)])
+    r = _result(tmp_path, "test_conditions")
+    assert list(r["deviation_pct"]) == ["tc1"]
+
+
+def test_phase_analysis_smoke(tmp_path):
+    from experiments import phase_analysis
+
+    phase_analysis.main(["--scenarios", "tc1", "--max-steps", "60", "--out", str(tmp_path)])
+    r = _result(tmp_path, "phase_analysis")
+    assert list(r) == ["provenance", "nominal/tc1"]
+    assert (tmp_path / "phases_nominal_tc1.png").is_file()
+
+
+def test_tune_impedance_smoke(tmp_path):
+    from experiments import tune_impedance
+
+    out = tmp_path / "impedance_tuning.json"
+    tune_impedance.main(["--evals", "1", "--starts", "0", "--refine", "0", "--episodes", "1",
+                         "--out", str(out)])
+    r = json.loads(out.read_text())
+    assert _provenance(out)["config_hash"]
+    assert r["budget"]["evaluations"] == 1 and set(r["best"]["gains"]) == set(tune_impedance.BOUNDS)
+
+
+def test_make_media_refuses_a_bad_episode_in_one_line(capsys):
+    from experiments import make_media
+
+    with pytest.raises(SystemExit) as e:
+        make_media.main(["--checkpoint", SHIPPED, "--episode", "-1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("make_media:") and len(err.splitlines()) == 1
