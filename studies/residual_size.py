@@ -43,8 +43,8 @@ def measure(checkpoint: str, scenario: str, episodes: int, steps: int) -> dict:
         a = td["action"].numpy().astype(np.float64)
         rows = logic.touched.copy()                  # envs whose feet have touched down
         if rows.any():
-            ctrl = logic.action_map(logic.last_obs, np.zeros_like(a))
-            total = logic.action_map(logic.last_obs, a)
+            ctrl = logic.applied_action(np.zeros_like(a))    # the base law's own action
+            total = logic.applied_action(a)
             residual.append(np.abs(a[rows]).ravel())
             ctrl_sat.append((np.abs(ctrl[rows]) >= 1.0 - 1e-9).ravel())
             sum_sat.append((np.abs(total[rows]) >= 1.0 - 1e-9).ravel())

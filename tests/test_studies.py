@@ -227,10 +227,11 @@ def test_checkpoint_selection_smoke(tmp_path):
 
 @pytest.mark.slow
 def test_formulation_ablation_smoke(tmp_path):
-    """One training run of 1,024 frames (the smoke preset, one update) and its report."""
+    """One training run of 2,048 frames (the smoke preset: two batches of 1,024, the first
+    seeding the normalizer) and its report."""
     from studies import formulation_ablation
 
-    formulation_ablation.main(["--study", "paper_lr", "--seeds", "0", "--frames", "1024",
+    formulation_ablation.main(["--study", "paper_lr", "--seeds", "0", "--frames", "2048",
                                "--launcher", "basic", "--sweep-dir", str(tmp_path / "sweep"),
                                "--out", str(tmp_path), "+experiment=smoke", "eval.episodes=2",
                                "eval.every=1"])
