@@ -33,7 +33,6 @@ import time
 from pathlib import Path
 
 import matplotlib
-import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -162,12 +161,6 @@ def checks(s: dict, baselines: dict) -> dict:
                 s["median_peak_lin"] <= (1 - MARGIN) * ref}
 
 
-def fmt(values: list[float], spec: str = "{:.2f}") -> str:
-    if len(values) == 1:
-        return spec.format(values[0])
-    return f"{spec.format(np.mean(values))} ± {spec.format(np.std(values, ddof=1))}"
-
-
 def curves(variants: dict, baselines: dict, png: Path, lim) -> None:
     """Periodic evaluation (its fixed episodes) against wall-clock training time; the
     baselines' values on those same episodes as lines."""
@@ -263,18 +256,10 @@ def main(argv=None):
     out_dir.mkdir(parents=True, exist_ok=True)
     curves(runs, curve_base, out_dir / f"{args.name}.png", lim)
 
-    cols = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
-    head = ("| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
-            "median peak ang (rad/s^2) | peak ang <= 12 |")
-    table = [head, "|---" * 7 + "|"]
-    for scenario, episodes in SCENARIOS.items():
-        rows = {b: {c: [v[c]] for c in cols} for b, v in result["baselines"][scenario].items()}
-        for variant, per in result["learned"].items():
-            if per.get(scenario):
-                rows[f"{variant} ({len(per[scenario])} seeds)"] = {
-                    c: [v[c] for v in per[scenario].values()] for c in cols}
-        for name, r in rows.items():
-            table.append(f"| {scenario} ({episodes}) | {name} | " + " | ".join(fmt(r[c]) for c in cols) + " |")
+    from lunar_exp.results import (command_line, provenance, render_headline, write_json,
+                                   write_markdown)
+
+    table = render_headline(result).splitlines()    # the README's table reads the same
     # The reward budget on the envelope: each term's mean sum per episode, per policy.
     policies = {name.replace("_s", " s"): e["random"]["summary"] for name, e in evals.items()}
     terms = sorted(k for k in next(iter(policies.values())) if k.startswith("terms/"))
@@ -293,8 +278,6 @@ def main(argv=None):
                                 + ("all checks pass" if not failed else "fails " + "; ".join(failed)))
     training = [f"* `{k}`: `{v['command']}`, {v['frames']} frames, {v['wall_time_min']} min"
                 for k, v in result["runs"].items()]
-    from lunar_exp.results import command_line, provenance, write_json, write_markdown
-
     command = command_line(None if argv is None else [__file__, *argv])
     md = ("# Headline: the learned residual against the nominal posture and the classical "
           f"controller\n\n`{command}` (all numbers "

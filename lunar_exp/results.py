@@ -315,36 +315,30 @@ def _fmt(values, spec: str = "{:.2f}") -> str:
     return f"{spec.format(np.mean(values))} ± {spec.format(np.std(values, ddof=1))}"
 
 
-VARIANT_NAMES = {"paper": "learned residual (the default command)",
-                 "end_to_end": "end-to-end (`reward=end_to_end`)"}
+HEADLINE_COLUMNS = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
 
 
-def headline_table(path: Path | str = ROOT / HEADLINE, scenario: str = "random") -> str:
-    """The README's headline table from a headline result JSON (experiments/headline.py):
-    the baselines and each learned variant (mean ± std over seeds) on `scenario`."""
-    data = json.loads(Path(path).read_text())
-    episodes = data["scenarios"][scenario]
-    checkpoint = data.get("checkpoint", "best")
-    lines = [f"| policy ({scenario}, {episodes} episodes) | success | median episode-peak lin "
-             "(m/s^2) | peak lin <= 2.0 | median peak ang (rad/s^2) |",
-             "|---|---|---|---|---|"]
-    base_names = {"nominal": "nominal posture", "impedance": "classical impedance controller"}
-    for b, s in data["baselines"][scenario].items():
-        lines.append(f"| {base_names.get(b, b)} | {_fmt([s['success']])} | "
-                     f"{_fmt([s['median_peak_lin']])} | {_fmt([s['lin_within']])} | "
-                     f"{_fmt([s['median_peak_ang']], '{:.1f}')} |")
-    for variant, per in data["learned"].items():
-        seeds = list(per.get(scenario, {}).values())
-        if not seeds:
-            continue
-        col = lambda k: [s[k] for s in seeds]                                # noqa: E731
-        label = f"{VARIANT_NAMES.get(variant, variant)}, {len(seeds)} seeds, {checkpoint}.pt"
-        bold = variant == "paper"
-        b = (lambda t: f"**{t}**") if bold else (lambda t: t)
-        lines.append(f"| {b(label)} | {b(_fmt(col('success')))} | "
-                     f"{b(_fmt(col('median_peak_lin')))} | {_fmt(col('lin_within'))} | "
-                     f"{_fmt(col('median_peak_ang'), '{:.1f}')} |")
+def render_headline(result: dict) -> str:
+    """The headline table of a headline result (experiments/headline.py's JSON): per scenario
+    the baselines, then each learned variant (mean ± std over its seeds)."""
+    lines = ["| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
+             "median peak ang (rad/s^2) | peak ang <= 12 |", "|---" * 7 + "|"]
+    for scenario, episodes in result["scenarios"].items():
+        rows = {b: {c: [v[c]] for c in HEADLINE_COLUMNS}
+                for b, v in result["baselines"][scenario].items()}
+        for variant, per in result["learned"].items():
+            if per.get(scenario):
+                rows[f"{variant} ({len(per[scenario])} seeds)"] = {
+                    c: [v[c] for v in per[scenario].values()] for c in HEADLINE_COLUMNS}
+        for name, r in rows.items():
+            lines.append(f"| {scenario} ({episodes}) | {name} | "
+                         + " | ".join(_fmt(r[c]) for c in HEADLINE_COLUMNS) + " |")
     return "\n".join(lines) + "\n"
+
+
+def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
+    """The README's headline table (between its markers) from a headline result JSON."""
+    return render_headline(json.loads(Path(path).read_text()))
 
 
 def readme_block(text: str) -> str | None:
