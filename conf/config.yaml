@@ -56,3 +56,24 @@ hydra:
     config:
       override_dirname:
         exclude_keys: [seed]
+  help:
+    app_name: lunar_exp.train
+    template: |-
+      python -m lunar_exp.train [group=option ...] [key=value ...]   (lunar-train)
+
+      Trains a landing policy (default: PPO, a residual on the classical controller, the
+      paper's reward table with our scalings) into a run dir: config.yaml, metrics.jsonl,
+      summary.json, checkpoints/{best,last,final}.pt, wandb/ (offline). Ctrl-C checkpoints
+      and stops.
+
+      Examples
+        python -m lunar_exp.train reward=paper env.slope=8
+        python -m lunar_exp.train +experiment=smoke              # the pipeline in seconds
+        python -m lunar_exp.train variant=world_frame seed=1     # an ablation arm
+        python -m lunar_exp.train -m reward=no_peak,no_barrier seed=0,1,2 hydra/launcher=joblib
+        python -m lunar_exp.train resume=outputs/.../checkpoints/last.pt
+        python -m lunar_exp.train --cfg job                       # print the composed config
+
+      Config groups (group=option)
+      $APP_CONFIG_GROUPS
+      Every key is documented in conf/ (README "Configuration", docs/formulation.md).

@@ -33,7 +33,7 @@ def _config(overrides):
 
 
 def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str | None = None,
-             device="cpu"):
+             device="cpu", critic_state: bool = False, threads: int | None = None):
     """The landing task as a TorchRL `EnvBase` of batch size [num_envs].
 
     backend: "batched" (N MuJoCo models stepped in C threads; the default of conf/env) or
@@ -41,14 +41,22 @@ def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str
     episodes for the same seed. Observations: "observation" (N, D) float32, the policy's
     input, and its named slices (env.observation_layout); "reward_terms" and "diagnostics"
     (names: env.reward_term_names, env.diagnostic_names) can be dropped with
-    ExcludeTransform("reward_terms", "diagnostics")."""
+    ExcludeTransform("reward_terms", "diagnostics"). critic_state=True adds "critic_state"
+    (task/landing.CRITIC_STATE: the task's state and the episode's drawn parameters, for a
+    privileged critic; no policy should read it). threads: the batched stepper's C threads
+    (default: the config's `threads`)."""
     from lunar_exp.envs.factory import make_env as _make
+    from lunar_exp.rl.algorithms.base import MAX_ENVS
 
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-        raise ValueError(f"num_envs={num_envs!r}: must be a positive integer")
+    for name, value, hi in (("num_envs", num_envs, MAX_ENVS), ("threads", threads, 256)):
+        if name == "threads" and value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
+            raise ValueError(f"{name}={value!r}: must be an integer in [1, {hi}]")
     cfg = _config(overrides)
     return _make(cfg, num_envs, seed=seed, randomization=_randomization(cfg, overrides),
-                 backend=backend, device=torch.device(device))
+                 backend=backend, device=torch.device(device), critic_state=bool(critic_state),
+                 threads=threads)
 
 
 def _randomization(cfg, overrides):

@@ -1,6 +1,7 @@
 """The public API as a TorchRL or dm_control user meets it: conformance suites, specs on both
 backends, seeds, observables that read physics, and an env that outlives its collector."""
 
+import numpy as np
 import pytest
 import torch
 from absl.testing import absltest
@@ -191,3 +192,40 @@ def test_a_reopened_env_goes_on_with_its_streams(backend):
     torch.testing.assert_close(again, first, rtol=0, atol=1e-6)
     env.close()
     torch.testing.assert_close(env.reset()["observation"], second, rtol=0, atol=1e-6)
+
+
+# ---- what third parties see ----------------------------------------------------------------
+
+def test_the_critic_state_is_not_an_observation_unless_asked_for():
+    """A generic 'concatenate every observation' wrapper must not hand a policy the episode's
+    drawn parameters: "critic_state" is in the outputs only with critic_state=True."""
+    env = lunar_exp.make_env(SHORT, num_envs=2)
+    assert "critic_state" not in env.observation_spec.keys()
+    assert "critic_state" not in env.reset().keys()
+    priv = lunar_exp.make_env(SHORT, num_envs=2, critic_state=True)
+    assert "critic_state" in priv.observation_spec.keys()
+    td = priv.rand_step(priv.reset())
+    assert td["next", "critic_state"].shape == (2, 12)
+    check_env_specs(priv)
+
+
+def test_make_env_takes_threads_and_bounds_its_sizes():
+    env = lunar_exp.make_env(SHORT, num_envs=2, threads=1)
+    assert env.nthread == 1
+    for bad in ({"num_envs": 100_000}, {"num_envs": 0}, {"threads": 0}, {"threads": 2.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            lunar_exp.make_env(SHORT, **bad)
+
+
+def test_dm_env_users_read_the_diagnostics_through_the_task():
+    from lunar_exp.task.landing import DIAGNOSTICS
+
+    env = lunar_exp.make_composer_env(SHORT)
+    env.reset()
+    assert env.task.diagnostics() == {} and env.task.reward_terms() == {}
+    ts = env.step(np.zeros(env.action_spec().shape))
+    d = env.task.diagnostics()
+    assert set(d) == set(DIAGNOSTICS)
+    assert isinstance(d["success"], bool) and isinstance(d["cause"], int)
+    assert d["peak_lin_acc"] >= d["step_lin_acc"] >= 0
+    assert sum(env.task.reward_terms().values()) == pytest.approx(ts.reward, rel=1e-9, abs=1e-9)

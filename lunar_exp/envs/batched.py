@@ -27,8 +27,8 @@ _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 class BatchedLandingEnv(LandingEnvBase):
     def __init__(self, cfg, num_envs: int, randomization=None, seed: int | None = 0,
                  nthread: int | None = None, purpose: str = "train", first_stream: int = 0,
-                 device="cpu"):
-        super().__init__(cfg, num_envs, seed, purpose, first_stream, device)
+                 device="cpu", critic_state: bool = False):
+        super().__init__(cfg, num_envs, seed, purpose, first_stream, device, critic_state)
         # Plain copies of what each reset reads (see lunar_exp.config.plain).
         self.rand = plain(randomization if randomization is not None else cfg.randomization)
         self.boundary = E.training_boundary(cfg, purpose)

@@ -40,6 +40,20 @@ class LandingTask(composer.Task):
         for obs in self._task_observables.values():
             obs.enabled = True
 
+    def diagnostics(self) -> dict:
+        """The last step's diagnostics (task/landing.DIAGNOSTICS: cause, success, episode
+        peaks, phase, ...) as plain Python values, for dm_env users: `env.task.diagnostics()`.
+        Empty before the first step of an episode."""
+        if self.result is None:
+            return {}
+        return {k: np.asarray(v)[0].item() for k, v in self.result.info.items()}
+
+    def reward_terms(self) -> dict:
+        """The last step's reward terms (conf/reward), name -> value; empty before a step."""
+        if self.result is None:
+            return {}
+        return {k: float(np.asarray(v)[0]) for k, v in self.result.terms.items()}
+
     @property
     def root_entity(self):
         return self._arena

@@ -30,20 +30,24 @@ def periodic_stream(cfg) -> str:
 
 
 def make_env(cfg, num_envs: int, seed: int | None, randomization=None, backend=None,
-             purpose: str = "train", first_stream: int = 0, device="cpu"):
+             purpose: str = "train", first_stream: int = 0, device="cpu",
+             critic_state: bool = False, threads: int | None = None):
     """The configured stepper (env.backend, or `backend`) as a TorchRL env of batch size
     [num_envs]; env i draws its episodes from the stream (seed, purpose, first_stream + i) on
-    either backend (lunar_exp.seeding)."""
+    either backend (lunar_exp.seeding). critic_state: also output "critic_state" (a privileged
+    critic's input). threads: the batched stepper's C threads (default: the config's)."""
     backend = backend or cfg.env.backend
     if backend == "batched":
         from lunar_exp.envs.batched import BatchedLandingEnv
 
         return BatchedLandingEnv(cfg, num_envs, randomization=randomization, seed=seed,
-                                 nthread=cfg.threads, purpose=purpose,
-                                 first_stream=first_stream, device=device)
+                                 nthread=threads or cfg.threads, purpose=purpose,
+                                 first_stream=first_stream, device=device,
+                                 critic_state=critic_state)
     if backend == "composer":
         from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 
         return ComposerLandingEnv(cfg, num_envs, randomization=randomization, seed=seed,
-                                  purpose=purpose, first_stream=first_stream, device=device)
+                                  purpose=purpose, first_stream=first_stream, device=device,
+                                  critic_state=critic_state)
     raise ValueError(f"env.backend={backend!r}: allowed {BACKENDS}")

@@ -45,9 +45,13 @@ class LandingEnvBase(EnvBase):
     diagnostic_names = DIAGNOSTIC_NAMES
 
     def __init__(self, cfg, num_envs: int, seed: int | None, purpose: str, first_stream: int,
-                 device):
+                 device, critic_state: bool = False):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg, self.N, self.purpose, self.first_stream = cfg, num_envs, purpose, first_stream
+        # "critic_state" (task/landing.CRITIC_STATE: the task's state and the episode's drawn
+        # parameters) is in the outputs only when asked for: a privileged critic's input, which
+        # a generic "every observation" policy wrapper must not pick up.
+        self.with_critic_state = bool(critic_state)
         self.rngs = None
         self._seed = seed
         self.obs_layout = O.layout_of(cfg.task.observation)
@@ -65,8 +69,8 @@ class LandingEnvBase(EnvBase):
         obs["observation"] = Unbounded(shape=(*b, layout.size), dtype=torch.float32)
         obs["reward_terms"] = Unbounded(shape=(*b, len(term_names)), dtype=torch.float32)
         obs["diagnostics"] = Unbounded(shape=(*b, len(DIAGNOSTIC_NAMES)), dtype=torch.float32)
-        # the critic's extra inputs (task/landing.CRITIC_STATE), never the policy's
-        obs["critic_state"] = Unbounded(shape=(*b, len(CRITIC_STATE)), dtype=torch.float32)
+        if self.with_critic_state:          # the critic's extra inputs, never the policy's
+            obs["critic_state"] = Unbounded(shape=(*b, len(CRITIC_STATE)), dtype=torch.float32)
         self.observation_spec = Composite(obs, shape=b)
         self.action_spec = Bounded(-1.0, 1.0, shape=(*b, action_size(self.cfg)), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
@@ -102,7 +106,8 @@ class LandingEnvBase(EnvBase):
             if terms is not None else torch.zeros(n, len(self.reward_term_names))
         out["diagnostics"] = torch.as_tensor(diagnostics_array(info)) if info is not None \
             else torch.zeros(n, len(DIAGNOSTIC_NAMES))
-        out["critic_state"] = torch.as_tensor(self.critic_state())
+        if self.with_critic_state:
+            out["critic_state"] = torch.as_tensor(self.critic_state())
         if reward is None:          # a reset
             term, trunc = (torch.zeros(n, 1, dtype=torch.bool) for _ in range(2))
         else:
@@ -128,8 +133,9 @@ class ComposerLandingEnv(LandingEnvBase):
     batch size [num_envs]; env i draws the episodes of the batched env's env i."""
 
     def __init__(self, cfg, num_envs: int = 1, randomization=None, seed: int | None = 0,
-                 purpose: str = "train", first_stream: int = 0, device="cpu"):
-        super().__init__(cfg, num_envs, seed, purpose, first_stream, device)
+                 purpose: str = "train", first_stream: int = 0, device="cpu",
+                 critic_state: bool = False):
+        super().__init__(cfg, num_envs, seed, purpose, first_stream, device, critic_state)
         self._randomization = randomization
         self._envs = None
         self._open()

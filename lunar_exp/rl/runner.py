@@ -109,7 +109,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
         clean_partial(Path(cfg.resume).parent)      # writes a killed run left unfinished
     eval_rand = scenario_randomization(cfg)
     env = make_env(cfg, algo_cfg.num_envs, seed=cfg.seed,
-                   randomization=eval_rand if cfg.train_on_scenario else None)
+                   randomization=eval_rand if cfg.train_on_scenario else None,
+                   critic_state=algo_cfg.critic_inputs == "privileged")
     # Every evaluation of every run with the same eval.seed scores the same episodes, by
     # default validation ones: best.pt is chosen on episodes lunar_exp.evaluate never scores.
     eval_env = make_env(cfg, cfg.eval.episodes, seed=cfg.eval.seed, randomization=eval_rand,
