@@ -210,11 +210,8 @@ def _results(folder: Path) -> dict[str, list[Path]]:
 
 
 def _question(files: list[Path]) -> str | None:
-    for p in files:
-        if p.suffix == ".md":
-            m = _HEADING.search(split_markdown(p.read_text())[1])
-            if m:
-                return m.group(1)
+    """A result's question: its JSON's "question" field (top level or in its record), else
+    its Markdown's first heading."""
     for p in files:
         if p.suffix == ".json":
             try:
@@ -225,6 +222,11 @@ def _question(files: list[Path]) -> str | None:
                 q = data.get("question") or (data.get("provenance") or {}).get("question")
                 if q:
                     return str(q)
+    for p in files:
+        if p.suffix == ".md":
+            m = _HEADING.search(split_markdown(p.read_text())[1])
+            if m:
+                return m.group(1)
     return None
 
 
@@ -280,7 +282,9 @@ def render_index(folder: Path | str, title: str | None = None) -> str:
             target = status.removeprefix("superseded by ").strip()
             if target in names:
                 status = f"superseded by [{target}]({names[target]['files'][0]})"
-        links = " ".join(f"[{Path(f).suffix.lstrip('.') or f}]({f})" for f in r["files"])
+        suffixes = [Path(f).suffix for f in r["files"]]
+        links = " ".join(f"[{Path(f).suffix.lstrip('.') if suffixes.count(Path(f).suffix) == 1 else Path(f).name}]({f})"
+                         for f in r["files"])
         out.append(f"| {_cell(r['name'])} | {_cell(r['question'])} | {_code(r['command'])} | "
                    f"{_cell(r['revision'])} | {_cell((r['date'] or '')[:10])} | {status} | "
                    f"{links} |")
