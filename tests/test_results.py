@@ -1,0 +1,211 @@
+"""Results as data (lunar_exp/results.py): the provenance every result records, the results
+folders' INDEX.md, and the README's headline table generated from the headline result."""
+import json
+import re
+import subprocess
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from lunar_exp import results as R
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), "-c", "user.email=t@example.org",
+                           "-c", "user.name=t", *args], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+# ------------------------------------------------------------------ provenance()
+
+def test_provenance_records_command_revision_date_config_and_status():
+    p = R.provenance(["/anywhere/run.py", "--episodes", "2", "x=${a}"], {"b": 1, "a": [1, 2]})
+    assert list(p) == ["command", "revision", "date", "config_hash", "status"]
+    assert p["command"] == "/anywhere/run.py --episodes 2 'x=${a}'"      # a shell line
+    assert p["status"] == "current"
+    when = datetime.fromisoformat(p["date"])
+    assert when.utcoffset().total_seconds() == 0
+    assert abs((datetime.now(timezone.utc) - when).total_seconds()) < 60
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    assert p["revision"].removesuffix("+dirty") == head
+    assert R.provenance("python -m x", status="history")["command"] == "python -m x"
+    assert R.provenance(status="superseded by sb3_lr3e-4")["status"] == "superseded by sb3_lr3e-4"
+    with pytest.raises(ValueError, match="status"):
+        R.provenance(status="old")
+
+
+def test_the_default_command_is_this_process_s_argv(monkeypatch):
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "studies" / "oracle.py"), "--family", "gains"])
+    assert R.provenance()["command"] == "python -m studies.oracle --family gains"
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "lunar_exp" / "results.py"), "--check"])
+    assert R.provenance()["command"] == "python -m lunar_exp.results --check"
+
+
+def test_the_config_hash_is_of_the_resolved_config_as_sorted_json():
+    a = R.config_hash({"x": 1, "y": {"z": [1, 2]}})
+    assert a == R.config_hash({"y": {"z": [1, 2]}, "x": 1}) and len(a) == 12
+    assert a != R.config_hash({"x": 2, "y": {"z": [1, 2]}})
+    cfg = OmegaConf.create({"x": 1, "y": {"z": [1, "${x}"]}})
+    assert R.config_hash(cfg) == R.config_hash({"x": 1, "y": {"z": [1, 1]}})   # resolved
+    assert R.config_hash(None) is None and R.provenance("c")["config_hash"] is None
+
+
+def test_the_revision_is_dirty_with_uncommitted_tracked_changes_and_none_outside_git(tmp_path):
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    _git(repo, "init", "-q")
+    (repo / "a.txt").write_text("1\n")
+    _git(repo, "add", "a.txt")
+    _git(repo, "commit", "-q", "-m", "one")
+    head = _git(repo, "rev-parse", "--short", "HEAD")
+    assert R.revision(repo) == head
+    (repo / "new.txt").write_text("untracked\n")               # untracked: still clean
+    assert R.revision(repo) == head
+    (repo / "a.txt").write_text("2\n")
+    assert R.revision(repo) == head + "+dirty"
+    assert R.provenance("c", root=repo)["revision"] == head + "+dirty"
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    assert R.revision(plain) is None
+    sub = repo / "sub"                     # a folder inside a checkout is not its top
+    sub.mkdir()
+    assert R.revision(sub) is None
+
+
+def test_markdown_and_json_carry_the_record_first():
+    prov = {"command": "python -m studies.x", "revision": "abc1234", "date":
+            "2026-12-18T01:02:03+00:00", "config_hash": None, "status": "current"}
+    text = R.with_markdown_provenance("# The question\n\nbody\n", prov)
+    assert text.startswith("<!-- provenance\ncommand: python -m studies.x\nrevision: abc1234\n")
+    assert "config_hash: null" in text.split("-->")[0]
+    assert "> Made by `python -m studies.x` at revision abc1234, 2026-12-18; status: current." in text
+    got, body = R.split_markdown(text)
+    assert got == prov and body == "# The question\n\nbody\n"
+    again = R.with_markdown_provenance(text, {**prov, "status": "history"})  # replaced, not stacked
+    assert again.count("<!-- provenance") == 1 and R.split_markdown(again)[0]["status"] == "history"
+    assert R.split_markdown("> a quote\n") == (None, "> a quote\n")
+    data = R.with_json_provenance({"a": 1, "provenance": {"old": 1}}, prov)
+    assert list(data) == ["provenance", "a"] and data["provenance"] == prov
+    with pytest.raises(TypeError):
+        R.with_json_provenance([1, 2], prov)
+
+
+# ------------------------------------------------------------------ the index
+
+def _write(folder: Path, name: str, status: str, question: str, md: bool = True,
+           png: bool = False, revision: str = "abc1234") -> None:
+    prov = {"command": f"python -m studies.{name}", "revision": revision,
+            "date": "2026-12-18T01:02:03+00:00", "config_hash": None, "status": status}
+    R.write_json(folder / f"{name}.json", {"n": 1} if md else {"question": question}, prov)
+    if md:
+        text = f"# {question}\n\n| a |\n|---|\n| 1 |\n"
+        if png:
+            text += f"\n![curves]({name}.png)\n"
+        R.write_markdown(folder / f"{name}.md", text, prov)
+    if png:
+        (folder / f"{name}.png").write_bytes(b"\x89PNG")
+
+
+@pytest.fixture
+def folder(tmp_path):
+    d = tmp_path / "results"
+    d.mkdir()
+    _write(d, "old", "superseded by new", "Does it land softer?")
+    _write(d, "new", "current", "Does it land softer?", png=True, revision="def5678")
+    _write(d, "bound", "current", "How soft can it be?", md=False)
+    _write(d, "early", "history", "On the earlier model?")
+    return d
+
+
+def test_the_index_has_a_row_per_result_current_first(folder):
+    rows = R.index_rows(folder)
+    assert [r["name"] for r in rows] == ["bound", "new", "old", "early"]
+    new = rows[1]
+    assert new["files"] == ["new.json", "new.md", "new.png"]     # the PNG its Markdown shows
+    assert new["question"] == "Does it land softer?" and new["revision"] == "def5678"
+    assert new["command"] == "python -m studies.new" and new["status"] == "current"
+    assert rows[0]["question"] == "How soft can it be?" and rows[0]["files"] == ["bound.json"]
+    assert rows[2]["status"] == "superseded by new" and rows[3]["status"] == "history"
+    text = R.render_index(folder, title="results")
+    lines = text.splitlines()
+    assert lines[0] == "# results"
+    assert ("| new | Does it land softer? | `python -m studies.new` | def5678 | 2026-12-18 | "
+            "current | [json](new.json) [md](new.md) [png](new.png) |") in lines
+    assert any(line.startswith("| old |") and "superseded by [new](new.json)" in line
+               for line in lines)
+
+
+def test_check_fails_on_a_stale_or_missing_index(folder, capsys):
+    assert R.main(["--check", "--folders", str(folder)]) == 1              # none yet
+    assert R.main(["--folders", str(folder)]) == 0
+    assert (folder / "INDEX.md").read_text() == R.render_index(folder)
+    assert R.main(["--check", "--folders", str(folder)]) == 0
+    _write(folder, "new", "superseded by newer", "Does it land softer?", png=True)
+    assert R.main(["--check", "--folders", str(folder)]) == 1              # a status changed
+    assert "INDEX.md: out of date" in capsys.readouterr().err
+    R.main(["--folders", str(folder)])
+    (folder / "extra.json").write_text(json.dumps({"x": 1}))               # a new result
+    assert R.main(["--check", "--folders", str(folder)]) == 1
+    assert "no provenance" in capsys.readouterr().err
+
+
+def test_the_committed_indexes_are_up_to_date():
+    folders = [ROOT / f for f in R.FOLDERS]
+    stale = R.stale_indexes([f for f in folders if f.is_dir()])
+    assert not stale, f"{stale}: out of date; run python -m lunar_exp.results"
+
+
+def test_every_committed_result_records_its_provenance():
+    missing = [f"{f}/{r['name']}" for f in R.FOLDERS if (ROOT / f).is_dir()
+               for r in R.index_rows(ROOT / f) if not r["provenance"]]
+    assert not missing, f"results without provenance: {missing}"
+
+
+def test_results_name_revisions_not_development_sessions():
+    pattern = re.compile(r"session [0-9]+|session-[0-9]+|issue [0-9]+", re.I)
+    hits = [str(p.relative_to(ROOT)) for f in R.FOLDERS for p in (ROOT / f).rglob("*")
+            if p.suffix in (".md", ".json") and pattern.search(p.read_text())]
+    assert not hits, hits
+
+
+# ------------------------------------------------------------------ the headline table
+
+def test_the_headline_table_renders_baselines_and_seeds():
+    s = lambda v: {"success": v, "median_peak_lin": v, "lin_within": v,     # noqa: E731
+                   "median_peak_ang": v, "ang_within": v}
+    result = {"scenarios": {"random": 256},
+              "baselines": {"random": {"nominal": s(0.5), "impedance": s(0.25)}},
+              "learned": {"paper": {"random": {"0": s(1.0), "1": s(2.0), "2": s(3.0)}}}}
+    lines = R.render_headline(result).splitlines()
+    assert lines[0].startswith("| scenario | policy | success |") and len(lines) == 5
+    assert lines[2] == "| random (256) | nominal | 0.50 | 0.50 | 0.50 | 0.50 | 0.50 |"
+    assert lines[4] == ("| random (256) | paper (3 seeds) | " + " | ".join(["2.00 ± 1.00"] * 5)
+                        + " |")
+
+
+def test_the_readme_headline_table_is_generated_from_the_headline_result():
+    readme = (ROOT / "README.md").read_text()
+    block = R.readme_block(readme)
+    if block is None:
+        pytest.skip(f"README.md has no {R.HEADLINE_BEGIN} ... {R.HEADLINE_END} markers: "
+                    "nothing to compare (python -m lunar_exp.results --readme fills them)")
+    assert block == R.headline_table(ROOT / R.HEADLINE), (
+        "README's headline table differs from the headline result; run "
+        "python -m lunar_exp.results --readme")
+    prov = R.read_provenance(ROOT / R.HEADLINE)
+    assert prov and prov["status"] == "current"
+
+
+def test_the_readme_block_is_rewritten_between_its_markers():
+    text = f"intro\n{R.HEADLINE_BEGIN}\nold table\n{R.HEADLINE_END}\nrest\n"
+    new = R.with_readme_block(text, "| new |\n")
+    assert new == f"intro\n{R.HEADLINE_BEGIN}\n| new |\n{R.HEADLINE_END}\nrest\n"
+    assert R.readme_block(new) == "| new |\n"
+    with pytest.raises(ValueError):
+        R.with_readme_block("no markers\n", "| t |\n")
