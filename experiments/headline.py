@@ -2,7 +2,7 @@
 over independent seeds, against the nominal posture, the classical impedance controller and
 the end-to-end variant, on the same fixed episodes.
 
-Trains `python -m lunar_exp.train seed=S [reward=end_to_end]` into runs/headline/<variant>_s<S>
+Trains `python -m lunar_exp.train seed=S [variant=end_to_end]` into runs/headline/<variant>_s<S>
 (skipped where checkpoints/final.pt exists: the study resumes), scores every run's best.pt
 (chosen by the run on validation episodes; --checkpoint final: final.pt) and both baselines
 on 256 episodes of the randomized envelope and 64 of each of tc1-tc3 (evaluation stream
@@ -55,8 +55,12 @@ def run_dir(variant: str, seed: int) -> Path:
 
 def variant_overrides(variant: str) -> list[str]:
     """What selects a variant, in training and evaluation (a checkpoint is refused under
-    another action mapping)."""
-    return [] if variant == "paper" else [f"reward={variant}"]
+    another action mapping): paper, the default command; an ablation of conf/variant
+    (end_to_end, world_frame, no_dr); else a reward of conf/reward."""
+    if variant == "paper":
+        return []
+    group = "variant" if (ROOT / "conf" / "variant" / f"{variant}.yaml").is_file() else "reward"
+    return [f"{group}={variant}"]
 
 
 def train_all(jobs: list[tuple[str, int]], extra: list[str], parallel: int) -> None:
@@ -287,7 +291,7 @@ def main(argv=None):
           f"seeds ({args.checkpoint} checkpoints{CHOSEN if args.checkpoint == 'best' else ''}); "
           "shares are of episodes. `paper`: the default command, "
           "the paper's residual policy on today's default base (`task.action.base`, "
-          f"{cfg.task.action.base}); `end_to_end`: `reward=end_to_end` (joint targets over the "
+          f"{cfg.task.action.base}); `end_to_end`: `variant=end_to_end` (joint targets over the "
           "whole range, no base).\n\n" + "\n".join(table)
           + "\n\n## Checks against the targets, per seed\n\n" + "\n".join(verdicts)
           + "\n\n## Reward budget on the envelope (mean per-episode sum of each term)\n\n"

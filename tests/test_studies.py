@@ -289,3 +289,31 @@ def test_make_media_refuses_a_bad_episode_in_one_line(capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("make_media:") and len(err.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_reward_ablation_smoke(tmp_path):
+    """One tiny training run (the smoke preset, two batches) and its report."""
+    from experiments import reward_ablation
+
+    reward_ablation.main(["--variants", "paper", "--seeds", "0", "--frames", "1024",
+                          "--launcher", "basic", "--sweep-dir", str(tmp_path / "sweep"),
+                          "--out", str(tmp_path / "ablation"), "+experiment=smoke"])
+    _provenance(tmp_path / "ablation" / "report.md")
+    _provenance(tmp_path / "ablation" / "report.json")
+
+
+def test_headline_parses_its_options_and_scores_seeds_against_the_targets():
+    """experiments/headline.py trains for an hour: here its command line and its checks."""
+    from experiments import headline
+
+    with pytest.raises(SystemExit) as e:
+        headline.main(["--help"])
+    assert e.value.code == 0
+    base = {"nominal": {"median_peak_lin": 4.0}, "impedance": {"median_peak_lin": 3.0}}
+    good = {"success": 1.0, "lin_within": 0.96, "ang_within": 1.0, "median_peak_lin": 2.2}
+    assert all(headline.checks(good, base).values())
+    assert not all(headline.checks({**good, "median_peak_lin": 2.3}, base).values())
+    assert headline.variant_overrides("paper") == []
+    assert headline.variant_overrides("end_to_end") == ["variant=end_to_end"]
+    assert headline.variant_overrides("no_peak") == ["reward=no_peak"]
