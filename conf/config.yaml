@@ -28,7 +28,7 @@ train_boundary:               # boundary episodes (ours; docs/formulation.md "Bo
             friction_angle, stiffness_modulus]   # what makes a landing hard (not the angles)
 eval:
   every: 2                    # updates between evaluations (0: only at the end): 65 k frames
-  episodes: 64                # episodes per evaluation: what experiments/checkpoint_selection.py
+  episodes: 64                # episodes per evaluation: what studies/checkpoint_selection.py
                               # measured best.pt by (docs/formulation.md "Checkpoint selection")
   video_every: 10             # evaluations between videos of its episode 0 (0: none), into the
                               # run dir's videos/ and wandb; one costs about 30 s for a whole

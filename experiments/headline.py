@@ -1,4 +1,4 @@
-"""The headline result: the paper's residual policy, trained by the default command
+"""The headline result: the residual policy of the default command, trained
 over independent seeds, against the nominal posture, the classical impedance controller and
 the end-to-end variant, on the same fixed episodes.
 
@@ -11,11 +11,11 @@ benchmarks/results/headline.{json,md,png} (JSON and Markdown with their provenan
 lunar_exp.results): per scenario the success rate, the median and the share within the limits
 of the episode peaks, mean +- std over seeds, and the checks against the targets.
 
-With --ship NAME, the paper variant's best seed (lowest median envelope peak among those that
+With --ship NAME, the default variant's best seed (lowest median envelope peak among those that
 land at least MIN_SUCCESS of the episodes) goes to policies/NAME.pt as a policy checkpoint
 (no optimizer state).
 
-Usage: python -m experiments.headline [--seeds 0,1,2] [--variants paper,end_to_end]
+Usage: python -m experiments.headline [--seeds 0,1,2] [--variants default,end_to_end]
        [--parallel 2] [--train-only | --no-train] [--ship NAME] [--name headline]
        [--checkpoint best|final] [--out DIR] [extra train overrides ...]
 --name keeps a variation of the study apart (e.g. `--name frames_1200k algo.total_frames=1200000`):
@@ -55,9 +55,9 @@ def run_dir(variant: str, seed: int) -> Path:
 
 def variant_overrides(variant: str) -> list[str]:
     """What selects a variant, in training and evaluation (a checkpoint is refused under
-    another action mapping): paper, the default command; an ablation of conf/variant
+    another action mapping): default, the default command; an ablation of conf/variant
     (end_to_end, world_frame, no_dr); else a reward of conf/reward."""
-    if variant == "paper":
+    if variant == "default":
         return []
     group = "variant" if (ROOT / "conf" / "variant" / f"{variant}.yaml").is_file() else "reward"
     return [f"{group}={variant}"]
@@ -195,11 +195,11 @@ def main(argv=None):
     this_checkout()
     p = argparse.ArgumentParser()
     p.add_argument("--seeds", default="0,1,2")
-    p.add_argument("--variants", default="paper,end_to_end")
+    p.add_argument("--variants", default="default,end_to_end")
     p.add_argument("--train-only", action="store_true")
     p.add_argument("--no-train", action="store_true", help="score the runs that finished")
     p.add_argument("--parallel", type=int, default=2, help="training runs (and evaluations) at a time")
-    p.add_argument("--ship", metavar="NAME", help="copy the best paper seed to policies/NAME.pt")
+    p.add_argument("--ship", metavar="NAME", help="copy the best default seed to policies/NAME.pt")
     p.add_argument("--name", default="headline", help="runs/<name>, benchmarks/results/<name>.*")
     p.add_argument("--checkpoint", choices=("best", "final"), default="best",
                    help="which checkpoint of each run is scored and shipped: best.pt (chosen by "
@@ -289,8 +289,8 @@ def main(argv=None):
           "Every policy is scored on the same episodes (evaluation stream seed 0): 256 of the "
           "randomized envelope, 64 of each test condition. Learned rows: mean ± std over "
           f"seeds ({args.checkpoint} checkpoints{CHOSEN if args.checkpoint == 'best' else ''}); "
-          "shares are of episodes. `paper`: the default command, "
-          "the paper's residual policy on today's default base (`task.action.base`, "
+          "shares are of episodes. `default`: the default command, "
+          "the residual policy on the default base (`task.action.base`, "
           f"{cfg.task.action.base}); `end_to_end`: `variant=end_to_end` (joint targets over the "
           "whole range, no base).\n\n" + "\n".join(table)
           + "\n\n## Checks against the targets, per seed\n\n" + "\n".join(verdicts)
@@ -298,13 +298,13 @@ def main(argv=None):
           + "\n".join(budget)
           + "\n\n## Training\n\n" + "\n".join(training)
           + f"\n\n![periodic evaluation against wall-clock]({args.name}.png)\n")
-    if args.ship and result["learned"].get("paper", {}).get("random"):
+    if args.ship and result["learned"].get("default", {}).get("random"):
         from lunar_exp.rl.checkpoint import policy_only
 
-        env = result["learned"]["paper"]["random"]
+        env = result["learned"]["default"]["random"]
         landing = [s for s in env if env[s]["success"] >= MIN_SUCCESS] or list(env)
         best = min(landing, key=lambda s: env[s]["median_peak_lin"])
-        shipped = policy_only(scored_checkpoint(runs["paper"][best], args.checkpoint),
+        shipped = policy_only(scored_checkpoint(runs["default"][best], args.checkpoint),
                               ROOT / "policies" / f"{args.ship}.pt")
         result["shipped"] = {"path": str(shipped.relative_to(ROOT)), "seed": best}
         md += (f"\nShipped: `{shipped.relative_to(ROOT)}` (seed {best}); "

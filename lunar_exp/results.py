@@ -322,6 +322,11 @@ def _fmt(values, spec: str = "{:.2f}") -> str:
 HEADLINE_COLUMNS = ("success", "median_peak_lin", "lin_within", "median_peak_ang", "ang_within")
 
 
+# Headline results written before the default run's variant was named "default" call it
+# "paper"; "paper" names the paper's own numbers only.
+LEGACY_VARIANT_NAMES = {"paper": "default"}
+
+
 def render_headline(result: dict) -> str:
     """The headline table of a headline result (experiments/headline.py's JSON): per scenario
     the baselines, then each learned variant (mean ± std over its seeds)."""
@@ -332,7 +337,8 @@ def render_headline(result: dict) -> str:
                 for b, v in result["baselines"][scenario].items()}
         for variant, per in result["learned"].items():
             if per.get(scenario):
-                rows[f"{variant} ({len(per[scenario])} seeds)"] = {
+                name = LEGACY_VARIANT_NAMES.get(variant, variant)
+                rows[f"{name} ({len(per[scenario])} seeds)"] = {
                     c: [v[c] for v in per[scenario].values()] for c in HEADLINE_COLUMNS}
         for name, r in rows.items():
             lines.append(f"| {scenario} ({episodes}) | {name} | "

@@ -100,6 +100,18 @@ def check_schema(cfg, config_name: str = "config") -> None:
             elif not _matches(v, r):
                 raise ConfigError(f"{key}={v!r}: must be {_type_name(r)}")
 
+    def finite(node, path):
+        """One rule for every number, in lists and open subtrees too: finite."""
+        items = node.items() if isinstance(node, dict) else \
+            enumerate(node) if isinstance(node, list) else ()
+        for k, v in items:
+            key = f"{path}.{k}" if isinstance(node, dict) and path else \
+                f"{path}[{k}]" if isinstance(node, list) else str(k)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{key}={v}: must be a finite number")
+            finite(v, key)
+
+    finite({k: v for k, v in data.items() if k != "hydra"}, "")
     walk(data, _reference(config_name, _choices(data)), "")
 
 

@@ -31,7 +31,7 @@ from tensordict.nn import TensorDictModule
 
 from experiments.common import write_result
 from lunar_exp.config import compose
-from lunar_exp.rl.impedance import corner_height_error, leg_jacobian
+from lunar_exp.sim.model import build_model
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
@@ -54,7 +54,8 @@ class StrokeScheduledPolicy(TensorDictModule):
 
     def __init__(self, cfg, gains: dict):
         self.g = gains
-        jac, hips = leg_jacobian(cfg)
+        legs = build_model(cfg).legs               # the controller's kinematics (task/control)
+        jac, hips = legs.jacobian, legs.hips
         self.J = torch.tensor(jac, dtype=torch.float32)                   # (4, 2)
         self.ext = -self.J / (self.J ** 2).sum(-1, keepdim=True)          # joints per m
         self.hips = torch.tensor(hips, dtype=torch.float32)
@@ -72,7 +73,10 @@ class StrokeScheduledPolicy(TensorDictModule):
         a_star = torch.where(v > 0, v * v / (2 * (c - g["c_stop"]).clamp(min=0.02)),
                              torch.zeros_like(v)).clamp(max=g["a_max"])
         a_cmd = a_star + g["k_c"] * (g["c_stop"] - c) + g["k_v"] * v
-        corner, corner_rate = corner_height_error(o, self.hips)         # (..., 4) m, m/s
+        # each corner's height error y phi - x theta and its rate, as task/control's law
+        x, y = self.hips[:, 0], self.hips[:, 1]
+        corner = y * o["roll_pitch"][..., 0:1] - x * o["roll_pitch"][..., 1:2]   # (..., 4) m
+        corner_rate = y * o["ang_vel"][..., 0:1] - x * o["ang_vel"][..., 1:2]    # m/s
         contact = o["foot_contact"]
         force = g["m_hat"] * ((self.gravity + a_cmd)[..., None] / 4
                               - g["k_att"] * corner - g["d_att"] * corner_rate)

@@ -71,6 +71,8 @@ BAD = [
     ("env.backend=gpu", "env.backend"),
     ("env.soil.internal_friction_angle=0", "env.soil.internal_friction_angle"),
     ("robot.total_mass=-5", "robot.total_mass"),
+    ("robot.body.size=[0.8,nan,0.3]", "robot.body.size[1]=nan: must be a finite number"),
+    ("randomization.slope.range=[0,inf]", "randomization.slope.range[1]=inf"),
     ("robot.total_mass=20", "legs' own mass"),
     ("robot.pd.kp=0", "robot.pd.kp"),
     ("robot.nominal_posture_deg.knee_pitch=100", "robot.nominal_posture_deg.knee_pitch"),

@@ -62,7 +62,17 @@ def _env(**changes):
     return env
 
 
+def _egl_missing() -> str | None:
+    """Why EGL cannot render here (None: it can); the probe runs in its own process."""
+    from lunar_exp.video import gl
+
+    return gl.probe("egl", _env(MUJOCO_GL="egl"))
+
+
 def test_renders_a_short_episode_to_mp4_and_reads_it_back(tmp_path):
+    why = _egl_missing()
+    if why:
+        pytest.skip(f"EGL does not render on this machine: {why}")
     p = subprocess.run([sys.executable, "-c", RENDER, str(tmp_path), *SHORT], cwd=ROOT,
                        env=_env(MUJOCO_GL="egl"), capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]

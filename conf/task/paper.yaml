@@ -49,4 +49,4 @@ action:                                   # policy output a in [-1, 1]^12 (paper
     stiffness_factor: 2.0                 # rho x f^a: 1/2 to 2 x the controller's stiffness
     damping_factor: 2.0                   # eta x f^a
     extension_range: 0.06                 # m, e + r a (the leg-length schedules' range,
-                                          # experiments/oracle.py)
+                                          # studies/oracle.py)

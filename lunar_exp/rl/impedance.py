@@ -4,13 +4,10 @@ one inside the stepper); this module only feeds it a terrain-frame observation.
 """
 from __future__ import annotations
 
-import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
 
 from lunar_exp.rl.models import OBS_KEY
-from lunar_exp.sim import names as N
-from lunar_exp.task import observations as O
 from lunar_exp.task import control as C
 from lunar_exp.task.control import GAINS, LEG_GAINS  # noqa: F401  (the law's names, re-exported)
 from lunar_exp.task.observations import layout_of
