@@ -181,12 +181,15 @@ def test_the_headline_table_renders_baselines_and_seeds():
                    "median_peak_ang": v, "ang_within": v}
     result = {"scenarios": {"random": 256},
               "baselines": {"random": {"nominal": s(0.5), "impedance": s(0.25)}},
-              "learned": {"paper": {"random": {"0": s(1.0), "1": s(2.0), "2": s(3.0)}}}}
+              "learned": {"default": {"random": {"0": s(1.0), "1": s(2.0), "2": s(3.0)}}}}
     lines = R.render_headline(result).splitlines()
     assert lines[0].startswith("| scenario | policy | success |") and len(lines) == 5
     assert lines[2] == "| random (256) | nominal | 0.50 | 0.50 | 0.50 | 0.50 | 0.50 |"
-    assert lines[4] == ("| random (256) | paper (3 seeds) | " + " | ".join(["2.00 ± 1.00"] * 5)
+    assert lines[4] == ("| random (256) | default (3 seeds) | " + " | ".join(["2.00 ± 1.00"] * 5)
                         + " |")
+    # a headline written when the default run's variant was called "paper" reads the same
+    result["learned"] = {"paper": result["learned"]["default"]}
+    assert R.render_headline(result).splitlines()[4] == lines[4]
 
 
 def test_the_readme_headline_table_is_generated_from_the_headline_result():

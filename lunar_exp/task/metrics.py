@@ -89,7 +89,7 @@ class EpisodeMetrics:
         return finished
 
 
-# The issue's target (issue 14): a learned median episode peak this far below a baseline's.
+# The target a learned policy is held to: its median episode peak this far below a baseline's.
 MARGIN = 0.25
 
 
