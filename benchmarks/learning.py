@@ -106,7 +106,9 @@ def main():
     out = {"scenario": "tc3", "episodes": args.episodes, "checkpoint": str(ck.relative_to(ROOT))
            if ck.is_relative_to(ROOT) else str(ck), "training": train_info, "verdict": verdict,
            "nominal": nominal, "learned": learned}
-    (OUT / f"{args.name}.json").write_text(json.dumps(out, indent=2))
+    from lunar_exp.results import provenance, write_json, write_markdown
+    prov = provenance()
+    write_json(OUT / f"{args.name}.json", out, prov, indent=2)
     curve(rows, OUT / f"{args.name}.png")
     table = markdown(results["checkpoint"], {"nominal posture": nominal, "learned (PPO)": learned})
     wall = train_info["wall_time_s"]
@@ -126,7 +128,7 @@ def main():
                f"(last {peaks[-1]:.2f}): the margin over the nominal posture "
                f"({nominal['peak_lin_acc']:.2f}) is within that spread, so a single "
                "checkpoint's peak is not a robust ranking; success rate is.\n")
-    (OUT / f"{args.name}.md").write_text(md)
+    write_markdown(OUT / f"{args.name}.md", md, prov)
     print(md)
 
 

@@ -67,8 +67,8 @@ def main():
            "steps_per_s": round(steps / wall), "rss_mib_start": round(rss_start, 1),
            "rss_mib_end": round(rss_mib(), 1),
            "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "soak.json").write_text(json.dumps(res, indent=2))
+    from lunar_exp.results import provenance, write_json
+    write_json(OUT / "soak.json", res, provenance(), indent=2)
     print(json.dumps(res))
 
 

@@ -227,8 +227,8 @@ def main():
         f"; PPO / floor = {res['ppo_over_floor']:.2f}")
     line = json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in res.items()})
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(line + "\n")
+        from lunar_exp.results import provenance, write_json
+        write_json(args.out, res, provenance())
     print(line)
 
 

@@ -25,7 +25,8 @@ from experiments.common import (RESULTS, latin_hypercube, nelder_mead, tune_epis
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
 from lunar_exp.evaluate import policy_config
-from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
+from lunar_exp.rl.impedance import ImpedancePolicy
+from lunar_exp.task.control import GAINS
 
 BOUNDS = {                                  # gain: (low, high)
     "stiffness_scale": (0.5, 3.0),

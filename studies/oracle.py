@@ -53,7 +53,7 @@ from experiments.tune_impedance import BOUNDS
 from lunar_exp import jsonio
 from lunar_exp.config import compose
 from lunar_exp.evaluate import policy_config
-from lunar_exp.rl.impedance import GAINS
+from lunar_exp.task.control import GAINS
 from lunar_exp.task.metrics import MARGIN, peak_summary
 from studies.common import add_output_options
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.common import ROOT, tune_episodes, write_result
-from lunar_exp.rl.impedance import GAINS
+from lunar_exp.task.control import GAINS
 from lunar_exp.task import observations as O
 from lunar_exp.task.metrics import MARGIN, peak_summary
 from studies.common import RESULTS, add_output_options

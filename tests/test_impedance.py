@@ -10,7 +10,8 @@ import pytest
 import torch
 
 from lunar_exp.config import compose
-from lunar_exp.rl.impedance import GAINS, ImpedancePolicy
+from lunar_exp.rl.impedance import ImpedancePolicy
+from lunar_exp.task.control import GAINS
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
 

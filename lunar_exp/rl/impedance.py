@@ -9,7 +9,6 @@ from tensordict.nn import TensorDictModule
 
 from lunar_exp.rl.models import OBS_KEY
 from lunar_exp.task import control as C
-from lunar_exp.task.control import GAINS, LEG_GAINS  # noqa: F401  (the law's names, re-exported)
 from lunar_exp.task.observations import layout_of
 
 
