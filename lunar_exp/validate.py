@@ -373,6 +373,13 @@ def validate(cfg, config_name: str | None = None) -> None:
     dev = str(cfg.get("device"))
     if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):
         raise ConfigError(f"device={dev!r}: allowed {list(DEVICES)} or cuda:N")
+    if dev.startswith("cuda"):                  # here, not 30 s later inside torch
+        import torch
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        index = int(dev[5:]) if ":" in dev else 0
+        if index >= count:
+            raise ConfigError(f"device={dev}: this machine has {count} CUDA device"
+                              f"{'' if count == 1 else 's'}; use device=cpu or auto")
     if "eval" in cfg:
         _num(cfg, "eval.every", lo=0, integer=True)
         _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)

@@ -82,3 +82,18 @@ def test_cross_matches_numpy():
     a, b = rng.normal(size=(5, 4, 3)), rng.normal(size=(5, 4, 3))
     np.testing.assert_allclose(G.cross(a, b), np.cross(a, b), rtol=0, atol=1e-12)
     np.testing.assert_allclose(G.cross(a, b[0]), np.cross(a, b[0]), rtol=0, atol=1e-12)
+
+
+def test_terrain_height_without_rocks_is_the_slope_plane():
+    """env.protrusions.max_count=0: no rock geoms at all, the surface is the plane."""
+    pts = np.random.default_rng(0).normal(size=(3, 5, 2))
+    assert np.array_equal(terrain_height(pts, np.zeros((3, 0, 4))), np.zeros((3, 5)))
+
+
+def test_an_arena_without_protrusions_builds_and_steps():
+    import lunar_exp
+
+    env = lunar_exp.make_env(["env.protrusions.max_count=0", "env.protrusions.count=0",
+                              "env.episode_steps=20", "task.success.window=0.2"], num_envs=2)
+    td = env.rollout(20)
+    assert td["next", "observation"].isfinite().all() and td.shape == (2, 20)

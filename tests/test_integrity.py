@@ -24,6 +24,7 @@ SMOKE = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total
 BAD_TRAIN = [
     (["seed=-1"], "seed"), (["seed=4294967296"], "seed"), (["seed=1.5"], "seed"),
     (["seed=abc"], "seed"), (["threads=0"], "threads"), (["device=banana"], "device"),
+    (["device=cuda:99"], "device=cuda:99: this machine has"),
     (["task.observation.extra=[gyro]"], "task.observation.extra: unknown terms ['gyro']"),
     (["task.observation.extra=[accelerometer,accelerometer]"], "task.observation.extra"),
     (["task.observation.extra=accelerometer"], "task.observation.extra"),

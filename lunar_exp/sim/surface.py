@@ -38,7 +38,9 @@ def terrain_height(points_slope: np.ndarray, rocks: np.ndarray) -> np.ndarray:
 
     points_slope: (..., P, 2 or 3) xy in the slope frame; rocks: (..., K, 4) rows
     (x, y, z_center, radius) in the slope frame (buried rocks have z_center << 0).
-    Returns (..., P): max(0, highest sphere cap above each point)."""
+    Returns (..., P): max(0, highest sphere cap above each point); 0 with no rocks (K = 0)."""
+    if rocks.shape[-2] == 0:
+        return np.zeros(points_slope.shape[:-1])
     d2 = ((points_slope[..., :, None, :2] - rocks[..., None, :, :2]) ** 2).sum(-1)  # (..., P, K)
     r2 = rocks[..., None, :, 3] ** 2
     cap = np.where(d2 < r2, rocks[..., None, :, 2] + np.sqrt(np.maximum(r2 - d2, 0.0)), 0.0)
