@@ -3,7 +3,7 @@
 Trains `python -m lunar_exp.train +experiment=tc3 algo.total_frames=N` (or reads an existing
 run with --run-dir), then scores the best checkpoint and `policy=nominal` on scenario tc3 with
 the same episodes (same seeds), and writes benchmarks/results/NAME.{json,md,png}.
-Usage: python benchmarks/learning.py [--frames 5000000] [--run-dir DIR] [--episodes 64]
+Usage: python -m benchmarks.learning [--frames 5000000] [--run-dir DIR] [--episodes 64]
 """
 from __future__ import annotations
 
@@ -14,15 +14,14 @@ import sys
 from pathlib import Path
 
 import matplotlib
-from omegaconf import OmegaConf
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from lunar_exp.config import compose  # noqa: E402
 from lunar_exp.evaluate import evaluate, markdown  # noqa: E402
+from experiments.common import ROOT, this_checkout, train_command  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results"
 
 
@@ -45,26 +44,6 @@ def curve(rows, out_png: Path):
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
-
-
-def train_command(run_dir: Path) -> str:
-    """The command line that trained run_dir, from Hydra's record of its overrides."""
-    f = run_dir / ".hydra" / "overrides.yaml"
-    overrides = OmegaConf.load(f) if f.is_file() else []
-    shown = [o for o in overrides if not str(o).startswith("hydra.")]
-    return " ".join(["python -m lunar_exp.train", *map(str, shown)])
-
-
-def this_checkout() -> None:
-    """A study trains with `python -m lunar_exp.train` run in ROOT (that checkout's code) and
-    scores in this process: both must be one checkout's lunar_exp (an editable install of
-    another clone or worktree would score with its code, and break when its files change)."""
-    import lunar_exp
-
-    src = Path(lunar_exp.__file__).resolve().parent.parent
-    if src != ROOT:
-        raise SystemExit(f"lunar_exp is imported from {src}, not from this checkout {ROOT}: "
-                         f"run with PYTHONPATH={ROOT}")
 
 
 def main():

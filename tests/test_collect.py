@@ -57,8 +57,8 @@ def test_sampling_policy_shares_the_actor_parameters(actor):
         assert not torch.equal(fast(_obs())["loc"], before)
 
 
-def _collect(make, cfg, n=3, steps=12, batches=2):
-    env = BatchedLandingEnv(cfg, n, seed=4)
+def _collect(make, cfg, n=3, steps=12, batches=2, critic_state=False):
+    env = BatchedLandingEnv(cfg, n, seed=4, critic_state=critic_state)
     torch.manual_seed(9)
     col = make(env, n * steps, n * steps * batches)
     out = [b.clone() for b in col]
@@ -66,12 +66,17 @@ def _collect(make, cfg, n=3, steps=12, batches=2):
     return out
 
 
-def test_batched_collector_yields_the_collector_batches(make_cfg, actor):
+@pytest.mark.parametrize("critic_state", [False, True])
+def test_batched_collector_yields_the_collector_batches(make_cfg, actor, critic_state):
     cfg = make_cfg("env.episode_steps=7")                 # resets inside and across batches
     policy = sampling_policy(actor)
     ref = _collect(lambda e, f, t: Collector(e, policy, frames_per_batch=f, total_frames=t,
-                                             auto_register_policy_transforms=False), cfg)
-    fast = _collect(lambda e, f, t: BatchedCollector(e, policy, f, t), cfg)
+                                             auto_register_policy_transforms=False), cfg,
+                   critic_state=critic_state)
+    fast = _collect(lambda e, f, t: BatchedCollector(e, policy, f, t), cfg,
+                    critic_state=critic_state)
+    assert ("critic_state" in fast[0].keys()) == critic_state == \
+        (("next", "critic_state") in ref[0].keys(True))
     assert len(fast) == len(ref) == 2
     for b_ref, b_fast in zip(ref, fast):
         assert b_fast.batch_size == b_ref.batch_size

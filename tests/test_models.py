@@ -91,19 +91,22 @@ def test_normalizer_follows_its_statistics_through_update_and_load():
     torch.testing.assert_close(b(x), a(x))
 
 
-def test_configs_from_before_matmul_dtype_build_float32_networks():
+def test_checkpoints_from_before_matmul_dtype_build_float32_networks():
+    """checkpoint.upgrade gives an old checkpoint's config the value it was trained with."""
     from omegaconf import OmegaConf
 
     from lunar_exp.config import compose
+    from lunar_exp.rl.checkpoint import upgrade
     from lunar_exp.rl.models import build_actor_critic, obs_size
 
-    algo = OmegaConf.to_container(compose([]).algo)
+    config = OmegaConf.to_container(compose([]), resolve=True)
     for dtype, want in (("bfloat16", torch.bfloat16), (None, None)):
         if dtype is None:
-            del algo["matmul_dtype"]              # an old checkpoint's config
+            del config["algo"]["matmul_dtype"]              # an old checkpoint's config
         else:
-            algo["matmul_dtype"] = dtype
-        actor, critic, _ = build_actor_critic(OmegaConf.create(algo), obs_size())
+            config["algo"]["matmul_dtype"] = dtype
+        ckpt = upgrade({"format": 2, "config": config})
+        actor, critic, _ = build_actor_critic(OmegaConf.create(ckpt["config"]["algo"]), obs_size())
         hidden = [m.compute_dtype for net in (actor, critic) for m in net.modules()
                   if isinstance(m, Linear)]
         assert hidden == [want, want, None] * 2

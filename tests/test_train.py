@@ -195,7 +195,7 @@ def test_the_critic_state_is_the_task_s_and_the_episode_s():
     from lunar_exp.task.landing import CRITIC_EPISODE, CRITIC_STATE, episode_parameters
 
     cfg = compose(SMOKE)
-    env = make_env(cfg, 3, seed=0)
+    env = make_env(cfg, 3, seed=0, critic_state=True)
     try:
         td = env.reset()
         state = td["critic_state"].numpy()

@@ -143,6 +143,8 @@ class BatchedCollector:
                 "critic_state": torch.from_numpy(critic_buf),
                 "done": false, "terminated": false.clone(), "truncated": false.clone(),
                 "next": tensors, "collector": {"traj_ids": torch.from_numpy(traj)}}
+        if not env.with_critic_state:          # the env's outputs, as TorchRL's Collector's
+            del root["critic_state"], tensors["critic_state"]
         return TensorDict(root, batch_size=[N, T])
 
 

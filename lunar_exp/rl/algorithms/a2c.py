@@ -13,12 +13,12 @@ from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
 
 from lunar_exp.config import check_number
-from lunar_exp.rl.algorithms.base import TrainingDiverged, check_collection, check_networks
-from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
+from lunar_exp.rl.algorithms.base import (ActorCritic, TrainingDiverged, check_collection,
+                                          check_networks)
 from lunar_exp.sim.names import N_JOINTS
 
 
-class A2C:
+class A2C(ActorCritic):
     name = "a2c"
 
     @staticmethod
@@ -33,23 +33,14 @@ class A2C:
             check_number(cfg, f"algo.{k}", lo=0)
 
     def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
-        a = self.cfg = algo_cfg
-        self.device = torch.device(device)
-        self.actor, self.critic, self.normalizer = build_actor_critic(
-            a, obs_size, action_size, device=self.device)
+        self._build(algo_cfg, obs_size, action_size, device)
+        a = algo_cfg
         self.loss_fn = A2CLoss(self.actor, self.critic, entropy_bonus=a.entropy_coef > 0,
                                entropy_coeff=a.entropy_coef, critic_coeff=a.value_coef,
                                loss_critic_type="l2")
         self.gae = GAE(gamma=a.gamma, lmbda=a.gae_lambda, value_network=self.critic,
                        average_gae=True)     # normalized advantages: the step size is lr's alone
         self.optimizer = torch.optim.Adam(self.loss_fn.parameters(), lr=a.lr)
-        self._sampling = sampling_policy(self.actor)
-
-    def collection_policy(self):
-        return self._sampling
-
-    def evaluation_policy(self):
-        return self.actor
 
     def set_progress(self, fraction: float) -> float:
         return float(self.cfg.lr)                     # constant
@@ -74,17 +65,5 @@ class A2C:
             self.optimizer.step()
             stats = {"loss/objective": out["loss_objective"].item(),
                      "loss/critic": out["loss_critic"].item(), "loss/grad_norm": gn}
-        self.normalizer.update(data[OBS_KEY])
-        if self.critic.privileged_normalizer is not None:
-            self.critic.privileged_normalizer.update(data["critic_state"])
+        self._update_normalizers(data)
         return stats
-
-    def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "optimizer": self.optimizer.state_dict()}
-
-    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        if with_optimizer and state.get("optimizer") is not None:
-            self.optimizer.load_state_dict(state["optimizer"])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
@@ -92,3 +93,43 @@ def check_networks(cfg) -> None:
     if a.matmul_dtype not in MATMUL_DTYPES:
         raise ConfigError(f"algo.matmul_dtype={a.matmul_dtype!r}: allowed {list(MATMUL_DTYPES)}")
     check_number(cfg, "algo.init_std", lo=0, lo_open=True)
+
+
+class ActorCritic:
+    """What the actor-critic algorithms share: the networks and normalizers of
+    lunar_exp.rl.models (so checkpoints, evaluation and export treat them alike), the two
+    policies, the normalizer statistics after each batch, and the state."""
+
+    def _build(self, algo_cfg, obs_size: int, action_size: int, device) -> None:
+        from lunar_exp.rl.models import build_actor_critic, sampling_policy
+
+        self.cfg = algo_cfg
+        self.device = torch.device(device)
+        self.actor, self.critic, self.normalizer = build_actor_critic(
+            algo_cfg, obs_size, action_size, device=self.device)
+        self._sampling = sampling_policy(self.actor)
+
+    def collection_policy(self):
+        # The actor's TanhNormal in one module (shared parameters): both collectors use it.
+        return self._sampling
+
+    def evaluation_policy(self):
+        return self.actor
+
+    def _update_normalizers(self, data: TensorDict) -> None:
+        """After the update: the update saw the normalization the batch was collected with."""
+        from lunar_exp.rl.models import OBS_KEY
+
+        self.normalizer.update(data[OBS_KEY])
+        if self.critic.privileged_normalizer is not None:
+            self.critic.privileged_normalizer.update(data["critic_state"])
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        if with_optimizer and state.get("optimizer") is not None:
+            self.optimizer.load_state_dict(state["optimizer"])

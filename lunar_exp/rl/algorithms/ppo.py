@@ -11,9 +11,8 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from lunar_exp.config import ConfigError, check_number
-from lunar_exp.rl.algorithms.base import (TrainingDiverged, batch_text, check_collection,
-                                          check_networks, frames_per_batch)
-from lunar_exp.rl.models import OBS_KEY, build_actor_critic, sampling_policy
+from lunar_exp.rl.algorithms.base import (ActorCritic, TrainingDiverged, batch_text,
+                                          check_collection, check_networks, frames_per_batch)
 from lunar_exp.sim.names import N_JOINTS
 
 
@@ -24,7 +23,7 @@ KL_STOPS = ("minibatch", "epoch")
 SB3_KL_FACTOR = 1.5      # minibatch: SB3 stops at 1.5 x target_kl
 
 
-class PPO:
+class PPO(ActorCritic):
     name = "ppo"
 
     @staticmethod
@@ -49,10 +48,7 @@ class PPO:
             check_number(cfg, f"algo.{k}", lo=0)
 
     def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
-        self.cfg = algo_cfg
-        self.device = torch.device(device)
-        self.actor, self.critic, self.normalizer = build_actor_critic(
-            algo_cfg, obs_size, action_size, device=self.device)
+        self._build(algo_cfg, obs_size, action_size, device)
         a = algo_cfg
         self.loss_fn = ClipPPOLoss(self.actor, self.critic, clip_epsilon=a.clip_epsilon,
                                    entropy_bonus=a.entropy_coef > 0, entropy_coeff=a.entropy_coef,
@@ -61,15 +57,6 @@ class PPO:
         self.gae = GAE(gamma=a.gamma, lmbda=a.gae_lambda, value_network=self.critic,
                        average_gae=False)
         self.optimizer = torch.optim.Adam(self.loss_fn.parameters(), lr=a.lr)
-        self._sampling = sampling_policy(self.actor)
-
-    # ---- policies ------------------------------------------------------------------------
-    def collection_policy(self):
-        # The actor's TanhNormal in one module (shared parameters): both collectors use it.
-        return self._sampling
-
-    def evaluation_policy(self):
-        return self.actor
 
     # ---- learning ------------------------------------------------------------------------
     def set_progress(self, fraction: float) -> float:
@@ -92,11 +79,7 @@ class PPO:
             # collected on raw observations (forces in newtons), and one Adam step on
             # those moved the policy by an approximate KL of ~200, unlike any later update.
             stats = {}
-        # Normalizer statistics advance after the update: the update saw the same
-        # normalization the batch was collected with.
-        self.normalizer.update(data[OBS_KEY])
-        if self.critic.privileged_normalizer is not None:
-            self.critic.privileged_normalizer.update(data["critic_state"])
+        self._update_normalizers(data)        # after the update (ActorCritic)
         return stats
 
     def _ppo_update(self, data: TensorDict) -> dict:
@@ -165,14 +148,3 @@ class PPO:
                       "loss/kl_early_stop": stopped_early,
                       "action_std": float(data["scale"].mean()) if "scale" in data.keys() else None})
         return stats
-
-    # ---- state ---------------------------------------------------------------------------
-    def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "optimizer": self.optimizer.state_dict()}
-
-    def load_state_dict(self, state: dict, with_optimizer: bool = True) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        if with_optimizer and state.get("optimizer") is not None:
-            self.optimizer.load_state_dict(state["optimizer"])
