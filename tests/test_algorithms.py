@@ -41,6 +41,7 @@ def test_register_adds_an_algorithm_by_name():
         algorithm_class("mine")
 
 
+@pytest.mark.slow
 def test_a2c_trains_checkpoints_resumes_and_evaluates(tmp_path):
     from lunar_exp.evaluate import evaluate
     from lunar_exp.train import run

@@ -104,6 +104,7 @@ def test_tables_on_a_recorded_short_episode():
     assert (peaks[:, 2] > 0).all() and (peaks[:, 4] < 0).all()
 
 
+@pytest.mark.slow
 def test_report_on_two_tiny_runs(tmp_path):
     from lunar_exp.report import main as report
     from lunar_exp.train import run
@@ -134,6 +135,7 @@ def test_submitit_local_sweep_runs_jobs_as_subprocesses(tmp_path):
     assert {i["group"] for i in infos} == {tmp_path.name}          # one wandb group per sweep
 
 
+@pytest.mark.slow
 def test_report_scores_the_baselines_on_the_runs_episodes(tmp_path):
     from lunar_exp.evaluate import load_policy, policy_config
     from lunar_exp.envs.factory import make_env, periodic_stream, scenario_randomization

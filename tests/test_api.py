@@ -41,6 +41,7 @@ def _batched_env():
     return lunar_exp.make_env(SHORT, num_envs=1, seed=0, backend="batched")
 
 
+@pytest.mark.slow
 def test_check_env_specs_inside_parallel_env():
     env = ParallelEnv(2, _batched_env)
     try:
@@ -129,6 +130,7 @@ def test_composer_observables_read_the_physics():
 
 # ---- the policy as a callable -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_load_policy_maps_observations_to_actions(tmp_path):
     from lunar_exp.config import compose
     from lunar_exp.train import run
@@ -149,6 +151,7 @@ def test_load_policy_maps_observations_to_actions(tmp_path):
     assert lunar_exp.make_env(policy.env_overrides + SHORT, num_envs=1).batch_size == (1,)
 
 
+@pytest.mark.slow
 def test_readme_torchrl_ppo_example_trains(capsys):
     # The README's example, run as it stands: PPO from TorchRL's documented parts only.
     import re

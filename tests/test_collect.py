@@ -138,6 +138,7 @@ def test_batched_collector_rejects_a_ragged_batch(cfg, actor):
     env.close()
 
 
+@pytest.mark.slow
 def test_ppo_learns_the_same_with_either_collector(tmp_path):
     from lunar_exp.config import compose
     from lunar_exp.rl.logger import RunLogger

@@ -127,6 +127,7 @@ def test_a_refused_run_dir_keeps_its_hydra_notes(monkeypatch, capsys, checkpoint
     assert (run_dir / ".hydra" / "overrides.yaml").read_text() == "ORIGINAL"
 
 
+@pytest.mark.slow
 def test_one_bad_job_does_not_end_a_sweep(tmp_path):
     # The second job's update diverges; the third still runs.
     code = textwrap.dedent("""
@@ -231,6 +232,7 @@ def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, chec
         ckpt_io.load(tmp_path / "old.pt", compose(based))
 
 
+@pytest.mark.slow
 def test_a_policy_with_the_accelerometer_trains_evaluates_and_carries_its_layout(tmp_path):
     from omegaconf import OmegaConf
 
@@ -354,6 +356,7 @@ def test_a_non_finite_update_stops_training_and_keeps_finite_checkpoints(tmp_pat
     assert all(json.loads(line) for line in open(tmp_path / "metrics.jsonl"))
 
 
+@pytest.mark.slow
 def test_diverged_training_exits_3_in_one_line(tmp_path):
     code = textwrap.dedent("""
         import sys
@@ -386,6 +389,7 @@ def test_a_second_writer_is_refused(tmp_path):
     assert (tmp_path / "checkpoints" / "final.pt").is_file()
 
 
+@pytest.mark.slow
 def test_two_concurrent_trainings_into_one_dir(tmp_path):
     cmd = [sys.executable, "-m", "lunar_exp.train", *SMOKE, "algo.total_frames=4096",
            f"hydra.run.dir={tmp_path}"]

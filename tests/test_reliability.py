@@ -20,6 +20,7 @@ TINY = ["+experiment=smoke", "wandb.mode=disabled", "eval.every=0", "algo.total_
 VOLATILE = ("fps", "fps_total", "wall_time_s")
 
 
+@pytest.mark.slow
 def test_same_seed_same_metrics(tmp_path):
     rows = []
     for name in ("a", "b"):

@@ -127,6 +127,7 @@ def test_oracle_smoke(tmp_path, family):
     assert (tmp_path / f"oracle_{family}" / "episodes.json").is_file()
 
 
+@pytest.mark.slow
 def test_late_oracle_smoke(tmp_path):
     from studies import late_oracle
 
@@ -182,6 +183,7 @@ def test_impact_window_smoke(tmp_path):
         (p, w) for p in ("nominal", "impedance") for w in impact_window.WINDOWS}
 
 
+@pytest.mark.slow
 def test_peak_sources_smoke(tmp_path):
     from studies import peak_sources
 

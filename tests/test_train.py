@@ -28,6 +28,7 @@ def fresh_actor(cfg):
     return build_actor_critic(cfg.algo, obs_size())
 
 
+@pytest.mark.slow
 def test_two_iterations_change_parameters_and_normalizer(trained):
     cfg, d, summary = trained
     assert summary["iteration"] == 2 and summary["frames"] == 1024
@@ -45,6 +46,7 @@ def test_two_iterations_change_parameters_and_normalizer(trained):
     assert "loss/objective" not in rows[0] and "loss/objective" in rows[1]
 
 
+@pytest.mark.slow
 def test_learning_rate_schedule_sets_and_logs_the_rate(trained, tmp_path):
     from lunar_exp.rl.algorithms import make_algorithm
 
@@ -62,6 +64,7 @@ def test_learning_rate_schedule_sets_and_logs_the_rate(trained, tmp_path):
     assert [r["lr"] for r in rows] == pytest.approx([lr, 0.5 * lr])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kl_stop, steps", [("minibatch", 1), ("epoch", 2)])
 def test_target_kl_ends_the_update_where_kl_stop_says(tmp_path, kl_stop, steps):
     # smoke: 2 minibatches of 256 per epoch, 2 epochs. A target that any step exceeds by far
@@ -74,6 +77,7 @@ def test_target_kl_ends_the_update_where_kl_stop_says(tmp_path, kl_stop, steps):
     assert row["loss/epochs"] == steps - 1
 
 
+@pytest.mark.slow
 def test_checkpoint_restores_actor_and_normalizer(trained):
     cfg, d, _ = trained
     ck = ckpt_io.load(d / "checkpoints" / "final.pt", cfg)
@@ -86,6 +90,7 @@ def test_checkpoint_restores_actor_and_normalizer(trained):
     assert (d / "metrics.jsonl").is_file() and (d / "config.yaml").is_file()
 
 
+@pytest.mark.slow
 def test_resume_continues_frame_count(trained, tmp_path):
     cfg, d, _ = trained
     cfg2 = compose(SMOKE + ["algo.total_frames=2048", f"resume={d / 'checkpoints' / 'final.pt'}"])
@@ -95,6 +100,7 @@ def test_resume_continues_frame_count(trained, tmp_path):
     assert [r["frames"] for r in rows] == [1536, 2048]
 
 
+@pytest.mark.slow
 def test_periodic_evaluation_scores_the_validation_episodes(trained):
     """best.pt is chosen on the tune stream's episodes, never on those evaluate scores."""
     from lunar_exp.envs.factory import make_env, scenario_randomization
@@ -117,12 +123,14 @@ def test_periodic_evaluation_scores_the_validation_episodes(trained):
     assert logged != pytest.approx(returns["eval"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_refuses_checkpoint_of_another_robot(trained):
     cfg, d, _ = trained
     with pytest.raises(ckpt_io.CheckpointError, match="another robot"):
         ckpt_io.load(d / "checkpoints" / "final.pt", compose(SMOKE + ["robot.leg.thigh_length=0.6"]))
 
 
+@pytest.mark.slow
 def test_evaluate_writes_metrics_for_checkpoint_and_nominal(trained, tmp_path):
     from lunar_exp.evaluate import evaluate
 
@@ -154,6 +162,7 @@ def test_evaluate_writes_metrics_for_checkpoint_and_nominal(trained, tmp_path):
     assert "Episode 0 over time" not in (tmp_path / "bare" / "eval.md").read_text()
 
 
+@pytest.mark.slow
 def test_exported_actor_matches(trained, tmp_path):
     from lunar_exp.envs.factory import make_env
     from lunar_exp.rl.export import export_actor
@@ -220,6 +229,7 @@ def test_the_critic_state_is_the_task_s_and_the_episode_s():
         env.close()
 
 
+@pytest.mark.slow
 def test_a_privileged_critic_reads_the_critic_state_and_trains(tmp_path):
     """algo.critic_inputs=privileged: the value changes with the critic state alone, the run
     trains and updates that input's own normalizer; the actor (and so the exported policy)

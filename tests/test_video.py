@@ -69,6 +69,7 @@ def _egl_missing() -> str | None:
     return gl.probe("egl", _env(MUJOCO_GL="egl"))
 
 
+@pytest.mark.slow
 def test_renders_a_short_episode_to_mp4_and_reads_it_back(tmp_path):
     why = _egl_missing()
     if why:
