@@ -1,6 +1,8 @@
 """Composing the Hydra config outside a Hydra app (tests, benchmarks, notebooks)."""
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from pathlib import Path
 
@@ -13,9 +15,17 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 def compose(overrides=(), config_name: str = "config") -> DictConfig:
+    """The composed config (a fresh copy: callers may edit it)."""
     if GlobalHydra.instance().is_initialized():
         # Inside a running Hydra app (a job, a launcher's worker): its search path is ours.
         return hydra_compose(config_name=config_name, overrides=list(overrides))
+    return copy.deepcopy(_composed(tuple(map(str, overrides)), config_name))
+
+
+@functools.lru_cache(maxsize=128)
+def _composed(overrides: tuple, config_name: str) -> DictConfig:
+    # Hydra's composition costs ~0.35 s; validating a sweep and the tests compose the same
+    # overrides many times. conf/ is read once per process and overrides.
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=list(overrides))
 

@@ -17,6 +17,7 @@ from lunar_exp.task import observations as O
 SHORT = ["env.episode_steps=50"]
 
 
+@pytest.mark.slow
 class ComposerEnvConformance(test_utils.EnvironmentTestMixin, absltest.TestCase):
     """dm_env's own conformance suite on make_composer_env()."""
 
@@ -24,6 +25,7 @@ class ComposerEnvConformance(test_utils.EnvironmentTestMixin, absltest.TestCase)
         return lunar_exp.make_composer_env(SHORT)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["batched", "composer"])
 @pytest.mark.parametrize("n", [1, 4])
 def test_check_env_specs_on_both_backends(backend, n):
@@ -58,6 +60,7 @@ def test_reward_terms_and_diagnostics_can_be_dropped():
     assert "observation" in keys and not {"reward_terms", "diagnostics"} & {k[-1] if isinstance(k, tuple) else k for k in keys}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["batched", "composer"])
 def test_env_stays_usable_after_a_collector_finished(backend):
     env = lunar_exp.make_env(SHORT, num_envs=2, backend=backend)
@@ -95,6 +98,7 @@ def test_seeds_never_share_a_stream():
     assert _masses(lunar_exp.make_env(num_envs=4, seed=0)) == a[:4]
 
 
+@pytest.mark.slow
 def test_set_seed_means_the_same_on_both_backends():
     bat = lunar_exp.make_env(SHORT, num_envs=3, seed=0, backend="batched")
     com = lunar_exp.make_env(SHORT, num_envs=3, seed=0, backend="composer")
@@ -184,6 +188,7 @@ def compose_scenario(name):
     return compose([f"scenario={name}"]).scenario.randomization
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["batched", "composer"])
 def test_a_reopened_env_goes_on_with_its_streams(backend):
     env = lunar_exp.make_env(SHORT, num_envs=2, seed=4, backend=backend)

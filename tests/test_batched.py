@@ -1,5 +1,6 @@
 """The batched C stepper against the composer reference."""
 import numpy as np
+import pytest
 import torch
 from torchrl.envs.utils import check_env_specs, step_mdp
 
@@ -10,6 +11,7 @@ KEYS = ("clearance", "support_dir", "velocity_nt", "roll_pitch", "ang_vel", "joi
         "joint_vel", "foot_contact", "foot_force", "peak_acc")
 
 
+@pytest.mark.slow
 def test_batched_matches_composer_step_for_step(cfg):
     seed, n = 11, 80
     actions = torch.as_tensor(np.random.RandomState(0).uniform(-1, 1, (n, 3, 12)), dtype=torch.float32)
@@ -96,6 +98,7 @@ def test_a_shared_stream_gives_every_env_the_episode_of_its_index(cfg):
     plain.close(), shared.close()
 
 
+@pytest.mark.slow
 def test_boundary_episodes_are_training_draws_at_the_envelope_s_ends(make_cfg):
     """train_boundary.share=1: every training episode draws its boundary targets within
     `width` of an end of their ranges, alike on both steppers; evaluation streams (tune,
@@ -139,6 +142,7 @@ def test_boundary_episodes_are_training_draws_at_the_envelope_s_ends(make_cfg):
         assert e.total_mass != bat.episodes[i].total_mass
 
 
+@pytest.mark.slow
 def test_the_accelerometer_term_adds_the_imu_after_the_paper_s_observation(make_cfg):
     """task.observation.extra=[accelerometer]: both steppers read it alike, the paper's terms
     keep their slices and values, and with the foot forces it shows the mass (sum F = m |f|

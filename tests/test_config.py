@@ -9,6 +9,7 @@ from lunar_exp.config import compose
 from lunar_exp.validate import ConfigError, validate
 
 
+@pytest.mark.slow
 def test_cfg_job_prints_every_paper_table():
     out = subprocess.run([sys.executable, "-m", "lunar_exp.train", "--cfg", "job", "reward=paper",
                           "env.slope=8"], capture_output=True, text=True, timeout=60, check=True)
@@ -124,6 +125,7 @@ def test_malformed_config_refused_with_key(override, needle):
     (["env.slope=95"], "env.slope=95"),
     (["+reward.terms.jump={weight:1.0}"], "reward.terms.jump"),
 ])
+@pytest.mark.slow
 def test_train_refuses_bad_config_in_one_line(tmp_path, args, needle):
     out = subprocess.run([sys.executable, "-m", "lunar_exp.train", *args,
                           f"hydra.run.dir={tmp_path}/run"], capture_output=True, text=True,
@@ -133,6 +135,7 @@ def test_train_refuses_bad_config_in_one_line(tmp_path, args, needle):
     assert lines == [lines[0]] and needle in lines[0] and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_unknown_scenario_refused():
     out = subprocess.run([sys.executable, "-m", "lunar_exp.train", "scenario=tc9"],
                          capture_output=True, text=True, timeout=60)

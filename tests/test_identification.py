@@ -48,6 +48,7 @@ def test_gear_ratio_and_loss():
     assert np.isfinite(ident.loss(weak, hw))
 
 
+@pytest.mark.slow
 def test_the_identification_runs_end_to_end(tmp_path):
     """A smoke run: the conf's start and the earlier fit's, no hypercube and no
     refinement; the JSON carries the fit and its provenance."""

@@ -132,6 +132,7 @@ def test_conf_carries_the_tuned_gains(cfg):
         assert cfg.controller[k] == pytest.approx(v), k
 
 
+@pytest.mark.slow
 def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
     """task.action.base=impedance: the env adds the controller's action to the policy's, so a
     zero policy lands exactly as policy=impedance does on the nominal base."""
@@ -209,6 +210,7 @@ def test_a_gain_action_is_the_law_with_those_gains(cfg):
     assert moved.tolist() == [j.startswith(leg) and not j.endswith("hip_roll") for j in N.JOINTS]
 
 
+@pytest.mark.slow
 def test_the_env_applies_the_gain_action(cfg):
     """An env on space=gains lands a zero action as the controller (to rounding, see above) and
     a doubled stiffness on every leg otherwise."""

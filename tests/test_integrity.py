@@ -214,6 +214,7 @@ def test_a_checkpoint_is_refused_under_another_meaning(monkeypatch, capsys, tmp_
     _refused(code, err, needle, tmp_path / "tr")
 
 
+@pytest.mark.slow
 def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, checkpoint):
     based = ["task.action.base=impedance"]
     run(compose([*SMOKE, *based]), tmp_path / "based", progress=False)
@@ -332,6 +333,7 @@ def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_pa
 
 # ---- faults --------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_non_finite_update_stops_training_and_keeps_finite_checkpoints(tmp_path, monkeypatch):
     from lunar_exp.rl.algorithms import TrainingDiverged
     from lunar_exp.rl.algorithms.ppo import PPO
@@ -377,6 +379,7 @@ def test_diverged_training_exits_3_in_one_line(tmp_path):
     assert last.startswith("training stopped:") and "non-finite loss" in last
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused(tmp_path):
     from lunar_exp.rundir import RunDirLock
     from lunar_exp.validate import ConfigError
@@ -404,6 +407,7 @@ def test_two_concurrent_trainings_into_one_dir(tmp_path):
     assert frames == sorted(frames) and frames[-1] == 4096        # one writer's rows only
 
 
+@pytest.mark.slow
 def test_partial_checkpoint_writes_are_cleaned_on_resume(tmp_path, checkpoint):
     import shutil
 

@@ -44,6 +44,7 @@ def test_spike_inside_one_control_step_is_caught_as_peak(make_cfg):
     assert r.terms["peak_growth_lin"][0] == 0.0
 
 
+@pytest.mark.slow
 def test_the_rewards_read_the_action_joint_targets_applied(make_cfg):
     # With a base controller the applied action is the residual plus the law's: step() reuses
     # joint_targets' mapping of the same action, and maps any other action itself.
@@ -118,6 +119,7 @@ def test_zero_residual_landing_tc1_touches_down_upright(make_cfg):
     assert infos[-1]["cause"][0] == CAUSE["success"] and ts.discount == 0.0
 
 
+@pytest.mark.slow
 def test_episode_is_exactly_400_control_steps(make_cfg):
     cfg = make_cfg(*TC1, "task.success.terminate=false")
     env = make_composer_env(cfg, seed=0)
@@ -127,6 +129,7 @@ def test_episode_is_exactly_400_control_steps(make_cfg):
     assert ts.discount == 1.0          # truncated, not terminated: GAE must bootstrap
 
 
+@pytest.mark.slow
 def test_without_success_termination_the_bonus_is_paid_once(make_cfg):
     """task.success.terminate=false: the landing runs to the time limit, the success bonus is
     paid at the step the window first holds, and the episode counts as a success."""
@@ -144,6 +147,7 @@ def test_without_success_termination_the_bonus_is_paid_once(make_cfg):
     assert info["success"][0] and info["cause"][0] == CAUSE["success"]
 
 
+@pytest.mark.slow
 def test_torchrl_env_specs_and_done_flags(make_cfg):
     env = ComposerLandingEnv(make_cfg(*TC1, "task.success.terminate=false"), seed=0)
     check_env_specs(env)
@@ -153,6 +157,7 @@ def test_torchrl_env_specs_and_done_flags(make_cfg):
     assert td["clearance"].dtype == torch.float32
 
 
+@pytest.mark.slow
 def test_seed_reproduces_an_episode(make_cfg):
     # full randomization; random targets about the nominal posture (about the controller they
     # end the episode before 60 steps)
@@ -177,6 +182,7 @@ def test_seed_reproduces_an_episode(make_cfg):
     assert not torch.equal(td3["clearance"][0], runs[0]["clearance"][0])
 
 
+@pytest.mark.slow
 def test_slope_override_tilts_the_terrain(make_cfg):
     env = make_composer_env(make_cfg("randomization=none", "env.slope=8"), seed=0)
     env.reset()
@@ -199,6 +205,7 @@ def test_physics_error_before_first_substep_is_a_physics_failure(make_cfg):
     assert task.result.terminated[0] and task.result.info["cause"][0] == C["physics"]
 
 
+@pytest.mark.slow
 def test_stepping_past_the_episode_end_is_refused(make_cfg):
     env = ComposerLandingEnv(make_cfg("env.episode_steps=3", "task.success.window=0.02"), seed=0)
     td = env.reset()

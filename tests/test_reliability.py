@@ -33,6 +33,7 @@ def test_same_seed_same_metrics(tmp_path):
     assert other[-1]["loss/critic"] != rows[0][-1]["loss/critic"]
 
 
+@pytest.mark.slow
 def test_new_run_never_overwrites_an_old_one(tmp_path):
     run(compose(TINY), tmp_path, progress=False)
     before = (tmp_path / "metrics.jsonl").read_bytes()
@@ -41,6 +42,7 @@ def test_new_run_never_overwrites_an_old_one(tmp_path):
     assert (tmp_path / "metrics.jsonl").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_corrupt_or_incompatible_checkpoint_refused(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
@@ -120,6 +122,7 @@ def test_sigterm_checkpoints_and_resume_continues(tmp_path):
     assert resumed["frames"] == ck["frames"] + 512 and resumed["iteration"] == ck["iteration"] + 1
 
 
+@pytest.mark.slow
 def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monkeypatch):
     from lunar_exp.envs.batched import BatchedLandingEnv
 
@@ -146,6 +149,7 @@ def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monk
     assert steps["n"] <= 64 + 10 + 100
 
 
+@pytest.mark.slow
 def test_a_second_signal_skips_the_stop_s_evaluation(tmp_path, monkeypatch):
     from lunar_exp.rl import runner
 
@@ -178,6 +182,7 @@ def test_a_second_signal_skips_the_stop_s_evaluation(tmp_path, monkeypatch):
     assert len(rows) == 2 and "eval/return" not in rows[-1]
 
 
+@pytest.mark.slow
 def test_crash_in_training_still_leaves_a_checkpoint(tmp_path, monkeypatch):
     from lunar_exp.rl.algorithms.ppo import PPO
 

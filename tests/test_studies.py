@@ -160,6 +160,7 @@ def test_touchdown_lengths_smoke(tmp_path):
     assert "oracle's touchdown lengths, episodes 0-1 (the oracle's)" in r["laws"]
 
 
+@pytest.mark.slow
 def test_impact_bound_smoke(tmp_path):
     from studies import impact_bound
 
@@ -192,6 +193,7 @@ def test_peak_sources_smoke(tmp_path):
     assert [x["policy"] for x in r["rows"]] == ["nominal", "impedance", "stroke-scheduled"]
 
 
+@pytest.mark.slow
 def test_reward_alignment_smoke(tmp_path):
     from studies import reward_alignment
 
@@ -243,6 +245,7 @@ def test_formulation_ablation_smoke(tmp_path):
 
 # ------------------------------------------------------------------ the paper's experiments
 
+@pytest.mark.slow
 def test_drop_test_smoke(tmp_path):
     from experiments import drop_test
 
@@ -255,6 +258,7 @@ def test_drop_test_smoke(tmp_path):
     assert "| 0.3 | 0 deg |" in (tmp_path / "drop_test.md").read_text()
 
 
+@pytest.mark.slow
 def test_test_conditions_smoke(tmp_path):
     from experiments import test_conditions
 
@@ -263,6 +267,7 @@ def test_test_conditions_smoke(tmp_path):
     assert list(r["deviation_pct"]) == ["tc1"]
 
 
+@pytest.mark.slow
 def test_phase_analysis_smoke(tmp_path):
     from experiments import phase_analysis
 
@@ -272,6 +277,7 @@ def test_phase_analysis_smoke(tmp_path):
     assert (tmp_path / "phases_nominal_tc1.png").is_file()
 
 
+@pytest.mark.slow
 def test_tune_impedance_smoke(tmp_path):
     from experiments import tune_impedance
 
@@ -316,6 +322,7 @@ def test_headline_parses_its_options_and_scores_seeds_against_the_targets():
     good = {"success": 1.0, "lin_within": 0.96, "ang_within": 1.0, "median_peak_lin": 2.2}
     assert all(headline.checks(good, base).values())
     assert not all(headline.checks({**good, "median_peak_lin": 2.3}, base).values())
-    assert headline.variant_overrides("paper") == []
+    assert headline.variant_overrides("default") == []
+    assert headline.variant_overrides("paper") == ["reward=paper"]       # the paper's reward table
     assert headline.variant_overrides("end_to_end") == ["variant=end_to_end"]
     assert headline.variant_overrides("no_peak") == ["reward=no_peak"]

@@ -160,6 +160,7 @@ def test_view_refuses_headless_before_any_simulation(monkeypatch, capsys):
     assert code == 2 and len(err.splitlines()) == 1 and "no display" in err, err
 
 
+@pytest.mark.slow
 def test_view_refuses_a_bad_key_with_a_display(monkeypatch, capsys):
     import lunar_exp.view as view
 

@@ -7,12 +7,16 @@ arena itself with `build_model`. Nothing else compiles MJCF or resolves names to
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
+import json
 import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from dm_control import mjcf
+from omegaconf import OmegaConf
 
 from lunar_exp.config import substeps
 from lunar_exp.sim import names as N
@@ -135,7 +139,19 @@ def describe(model: mujoco.MjModel, cfg) -> CompiledModel:
 
 def build_model(cfg) -> CompiledModel:
     """Compile the arena exactly as composer does (mjcf.Physics.from_mjcf_model) and describe
-    it; the returned model is a standalone copy (no composer, no Physics kept alive)."""
+    it; the returned model is a standalone copy (no composer, no Physics kept alive), the
+    caller's own. It depends on conf/env and conf/robot only: one compile and contact
+    calibration (~1 s) per process serves every env, evaluation and video of that config."""
+    key = json.dumps({k: OmegaConf.to_container(OmegaConf.create(cfg[k]), resolve=True)
+                      for k in ("env", "robot")},
+                     sort_keys=True)
+    compiled = _compiled(key)
+    return dataclasses.replace(compiled, model=copy.deepcopy(compiled.model))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(key: str) -> CompiledModel:
+    cfg = OmegaConf.create(json.loads(key))
     physics = mjcf.Physics.from_mjcf_model(build_arena(cfg).mjcf_model)
     model = copy.deepcopy(physics.model.ptr)
     del physics
