@@ -15,17 +15,49 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 def compose(overrides=(), config_name: str = "config") -> DictConfig:
-    """The composed config (a fresh copy: callers may edit it)."""
+    """The composed config (a fresh copy: callers may edit it), as Hydra composes it: the
+    group choices build the defaults list, then the key=value overrides apply in order."""
     if GlobalHydra.instance().is_initialized():
         # Inside a running Hydra app (a job, a launcher's worker): its search path is ours.
         return hydra_compose(config_name=config_name, overrides=list(overrides))
-    return copy.deepcopy(_composed(tuple(map(str, overrides)), config_name))
+    overrides = tuple(map(str, overrides))
+    split = _split(overrides)
+    if split is None:                   # let Hydra parse (and refuse) what we cannot
+        return copy.deepcopy(_composed(overrides, config_name))
+    groups, values = split
+    cfg = copy.deepcopy(_composed(groups, config_name))
+    if values:
+        # Hydra's own step for them (hydra-core 1.3.8, pinned): the same values and errors.
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+        ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+    return cfg
+
+
+def _split(overrides: tuple):
+    """-> (the group and Hydra overrides, as strings; the value overrides, parsed), or None
+    for a sweep or a line Hydra's parser refuses."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(list(overrides))
+    except Exception:  # noqa: BLE001 - Hydra's compose raises its own error for it
+        return None
+    groups, values = [], []
+    for line, o in zip(overrides, parsed):
+        if o.is_sweep_override():
+            return None
+        key = o.key_or_group
+        if key.startswith("hydra") or o.package is not None or (CONF_DIR / key).is_dir():
+            groups.append(line)
+        else:
+            values.append(o)
+    return tuple(groups), values
 
 
 @functools.lru_cache(maxsize=128)
 def _composed(overrides: tuple, config_name: str) -> DictConfig:
-    # Hydra's composition costs ~0.35 s; validating a sweep and the tests compose the same
-    # overrides many times. conf/ is read once per process and overrides.
+    # Hydra's composition (the defaults list, ~55 YAML files) costs ~0.35 s; validating a
+    # sweep and the tests compose the same group choices many times.
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=list(overrides))
 

@@ -17,7 +17,6 @@ from lunar_exp.task import observations as O
 SHORT = ["env.episode_steps=50"]
 
 
-@pytest.mark.slow
 class ComposerEnvConformance(test_utils.EnvironmentTestMixin, absltest.TestCase):
     """dm_env's own conformance suite on make_composer_env()."""
 

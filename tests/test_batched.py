@@ -11,7 +11,6 @@ KEYS = ("clearance", "support_dir", "velocity_nt", "roll_pitch", "ang_vel", "joi
         "joint_vel", "foot_contact", "foot_force", "peak_acc")
 
 
-@pytest.mark.slow
 def test_batched_matches_composer_step_for_step(cfg):
     seed, n = 11, 80
     actions = torch.as_tensor(np.random.RandomState(0).uniform(-1, 1, (n, 3, 12)), dtype=torch.float32)

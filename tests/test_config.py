@@ -152,3 +152,42 @@ def test_scenario_fixes_its_conditions():
     assert r.friction_angle.distribution == "uniform"            # the rest stays randomized
     assert OmegaConf.to_container(scenario_randomization(compose([]))) == \
         OmegaConf.to_container(compose([]).randomization, resolve=True)
+
+
+COMPOSE_CASES = [[], ["seed=3"], ["env.slope=4", "reward=paper"],
+                 ["+experiment=smoke", "algo.total_frames=1024"], ["variant=no_dr", "env.slope=3"],
+                 ["randomization.total_mass.range=[300,301]", "variant=world_frame"],
+                 ["robot.body.size=[0.8,nan,0.3]"], ["~wandb.entity"], ["+algo.foo=1"],
+                 ["algo=a2c", "algo.lr=1e-3"], ["env.slope=8", "env.slope=6"],
+                 ["hydra.run.dir=/tmp/x", "seed=1"], ["wandb.tags=[a,b]"],
+                 # refused, with Hydra's own error
+                 ["env.nokey=1"], ["seed=0,1"], ["reward=nope"], ["+seed=3"], ["~nokey"],
+                 ["randomization.total_mass.range=[1,2]", "variant=no_dr"]]
+
+
+@pytest.mark.parametrize("config_name", ["config", "evaluate"])
+def test_compose_is_hydra_s_composition(config_name):
+    """lunar_exp.config.compose caches the group choices and applies key=value overrides with
+    Hydra's own step: the same config (or the same error) as Hydra's compose, every time."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from lunar_exp.config import CONF_DIR
+
+    def outcome(make):
+        try:
+            c = make()
+            return "ok", OmegaConf.to_yaml(c), OmegaConf.is_struct(c)
+        except Exception as e:  # noqa: BLE001 - the error is what is compared
+            return type(e).__name__, str(e).splitlines()[0]
+
+    def hydra(o):
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return hydra_compose(config_name=config_name, overrides=o)
+
+    for o in COMPOSE_CASES:
+        assert outcome(lambda: compose(o, config_name)) == outcome(lambda: hydra(o)), o
+    a = compose(["seed=3"], config_name)
+    a.seed = 4                                              # a fresh copy each call
+    assert compose(["seed=3"], config_name).seed == 3

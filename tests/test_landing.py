@@ -129,7 +129,6 @@ def test_episode_is_exactly_400_control_steps(make_cfg):
     assert ts.discount == 1.0          # truncated, not terminated: GAE must bootstrap
 
 
-@pytest.mark.slow
 def test_without_success_termination_the_bonus_is_paid_once(make_cfg):
     """task.success.terminate=false: the landing runs to the time limit, the success bonus is
     paid at the step the window first holds, and the episode counts as a success."""
@@ -147,7 +146,6 @@ def test_without_success_termination_the_bonus_is_paid_once(make_cfg):
     assert info["success"][0] and info["cause"][0] == CAUSE["success"]
 
 
-@pytest.mark.slow
 def test_torchrl_env_specs_and_done_flags(make_cfg):
     env = ComposerLandingEnv(make_cfg(*TC1, "task.success.terminate=false"), seed=0)
     check_env_specs(env)
@@ -182,7 +180,6 @@ def test_seed_reproduces_an_episode(make_cfg):
     assert not torch.equal(td3["clearance"][0], runs[0]["clearance"][0])
 
 
-@pytest.mark.slow
 def test_slope_override_tilts_the_terrain(make_cfg):
     env = make_composer_env(make_cfg("randomization=none", "env.slope=8"), seed=0)
     env.reset()
@@ -205,7 +202,6 @@ def test_physics_error_before_first_substep_is_a_physics_failure(make_cfg):
     assert task.result.terminated[0] and task.result.info["cause"][0] == C["physics"]
 
 
-@pytest.mark.slow
 def test_stepping_past_the_episode_end_is_refused(make_cfg):
     env = ComposerLandingEnv(make_cfg("env.episode_steps=3", "task.success.window=0.02"), seed=0)
     td = env.reset()

@@ -16,7 +16,6 @@ def test_soil_stiffness_is_the_tables_at_every_friction(friction_angle, stiffnes
     assert ratio == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.slow
 def test_the_pyramidal_cone_would_couple_stiffness_to_friction():
     # Why env.solver.cone is elliptic: the same calibration on the pyramidal cone.
     cfg = compose(FLAT + ["env.solver.cone=pyramidal"])
@@ -35,14 +34,12 @@ def _settling(cfg):
 SLOPE = ["randomization=none", "env.slope=8", "env.protrusions.count=0"]
 
 
-@pytest.mark.slow
 def test_the_nominal_stance_lands_and_comes_to_rest_without_creeping():
     slip, speed = _settling(compose(SLOPE))
     assert (slip < 1.0).all()
     assert speed < 5.0
 
 
-@pytest.mark.slow
 def test_without_noslip_the_feet_creep_down_the_slope():
     slip, _ = _settling(compose(SLOPE + ["env.solver.noslip_iterations=0"]))
     assert slip.max() > 5.0
