@@ -164,6 +164,18 @@ def _bad_files(tmp, good):
     files["crafted pickle"] = tmp / "evil.pt"
     torch.save({"format": 99}, tmp / "future.pt")
     files["other format"] = tmp / "future.pt"
+    ck = torch.load(good, weights_only=True)
+    actor = ck["state"]["actor"]
+    weight = next(k for k, v in actor.items() if v.ndim == 2)
+    damaged = {"only a format": {"format": 2}, "no state": {k: v for k, v in ck.items() if k != "state"},
+               "config a string": {**ck, "config": "x"}, "format true": {**ck, "format": True},
+               "frames a string": {**ck, "frames": "many"},
+               "no algo in config": {**ck, "config": {k: v for k, v in ck["config"].items() if k != "algo"}},
+               "wrong layer sizes": {**ck, "state": {**ck["state"], "actor": {
+                   **actor, weight: torch.zeros(actor[weight].shape[0] + 1, actor[weight].shape[1])}}}}
+    for name, obj in damaged.items():
+        torch.save(obj, tmp / f"{name.replace(' ', '_')}.pt")
+        files[name] = tmp / f"{name.replace(' ', '_')}.pt"
     return files
 
 
@@ -176,7 +188,8 @@ class _Payload:
 
 
 BAD_FILES = ["missing", "directory", "empty", "random bytes", "truncated", "crafted pickle",
-             "other format"]
+             "other format", "only a format", "no state", "config a string", "format true",
+             "frames a string", "no algo in config", "wrong layer sizes"]
 
 
 @pytest.mark.parametrize("kind", BAD_FILES)
@@ -191,6 +204,12 @@ def test_evaluate_and_resume_refuse_a_bad_checkpoint_file(monkeypatch, capsys, t
                      tmp_path / "tr")
     _refused(code, err, "resume", tmp_path / "tr")
     assert not (tmp_path / "pwned").exists()           # the crafted pickle never ran
+    if kind not in ("missing", "directory"):            # the Python API: one line too
+        import lunar_exp
+        from lunar_exp.rl.checkpoint import CheckpointError
+        with pytest.raises(CheckpointError, match=str(path)) as e:
+            lunar_exp.load_policy(path)
+        assert "\n" not in str(e.value)
 
 
 MEANING = [(["robot.leg.thigh_length=0.6"], "another robot"),

@@ -118,10 +118,13 @@ def load(path, cfg=None) -> dict:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
         raise CheckpointError(f"checkpoint {path}: unreadable as a lunar_exp checkpoint "
                               f"({type(e).__name__}: {msg[:200]})") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") not in READABLE:
+    fmt = ckpt.get("format") if isinstance(ckpt, dict) else None
+    if isinstance(fmt, bool) or fmt not in READABLE:
         raise CheckpointError(f"checkpoint {path}: not a lunar_exp checkpoint of format "
                               f"{' or '.join(map(str, READABLE))}")
+    _check_fields(ckpt, FIELDS_V1 if fmt == 1 else {"config": dict}, path)
     ckpt = upgrade(ckpt)
+    _check_fields(ckpt, FIELDS, path)
     ours = layout_of(OmegaConf.create(ckpt["config"]["task"]["observation"])).sizes
     if ckpt["observations"] != ours:
         raise CheckpointError(f"checkpoint {path}: trained on observations {ckpt['observations']}, "
@@ -143,13 +146,47 @@ def load(path, cfg=None) -> dict:
     return ckpt
 
 
+# What a checkpoint holds, by type (read by a schema: a file missing one, or holding another
+# type, is refused in one line naming the key, before anything runs).
+FIELDS = {"format": int, "algorithm": str, "state": dict, "frames": int, "iteration": int,
+          "config": dict, "observations": dict, "robot_signature": str, "extra": dict}
+FIELDS_V1 = {"actor": dict, "critic": dict, "config": dict}
+_CONFIG_FIELDS = ("algo", "task", "robot")        # config subtrees every reader indexes
+
+
+def _check_fields(ckpt: dict, fields: dict, path) -> None:
+    for key, kind in fields.items():
+        value = ckpt.get(key)
+        if value is None or not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            what = "missing" if value is None else f"a {type(value).__name__}"
+            raise CheckpointError(f"checkpoint {path}: {key!r} is {what}, not a {kind.__name__}; "
+                                  "not a lunar_exp checkpoint (or a damaged one)")
+    if "config" in fields:
+        for key in _CONFIG_FIELDS:
+            if not isinstance(ckpt["config"].get(key), dict):
+                raise CheckpointError(f"checkpoint {path}: its config has no {key!r} mapping")
+
+
+def load_state(algorithm, ckpt: dict, path, with_optimizer: bool = True) -> None:
+    """The checkpoint's state into `algorithm`; networks of another shape than its config
+    builds are refused in one line."""
+    try:
+        algorithm.load_state_dict(ckpt["state"], with_optimizer=with_optimizer)
+    except (RuntimeError, KeyError, ValueError, TypeError) as e:
+        lines = [l.strip() for l in str(e).strip().splitlines() if l.strip()] or [type(e).__name__]
+        first = next((l for l in lines if "size mismatch" in l or "Missing key" in l), lines[0])
+        raise CheckpointError(f"checkpoint {path}: its state does not fit the networks its "
+                              f"config builds ({first[:200]})") from None
+
+
 def upgrade(ckpt: dict) -> dict:
     """A checkpoint of any READABLE format -> the current one, in one place: format 1's
     top-level networks go under "state", and config keys added since it was written get the
     value it was trained with (LEGACY_DEFAULTS), so readers index ckpt["config"] directly."""
     if ckpt["format"] == 1:
-        state = {k: ckpt.pop(k) for k in ("actor", "critic", "optimizer")}
+        state = {k: ckpt.pop(k, None) for k in ("actor", "critic", "optimizer")}
         ckpt.update(algorithm="ppo", state=state, format=FORMAT)
+    ckpt.setdefault("extra", {})
     for key, value in LEGACY_DEFAULTS.items():
         *parents, leaf = key.split(".")
         node = ckpt["config"]

@@ -34,7 +34,7 @@ def checkpoint_policy(path, cfg=None):
     config = OmegaConf.create(ck["config"])
     algo = make_algorithm(config.algo, O.layout_of(config.task.observation).size, "cpu",
                           action_size(config))
-    algo.load_state_dict(ck["state"], with_optimizer=False)
+    ckpt_io.load_state(algo, ck, path, with_optimizer=False)
     return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
 
 

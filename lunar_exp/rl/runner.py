@@ -120,7 +120,7 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                                env.action_spec.shape[-1])
     frames, iteration, best = 0, 0, -math.inf
     if start is not None:
-        algorithm.load_state_dict(start["state"])
+        ckpt_io.load_state(algorithm, start, cfg.resume)
         frames, iteration = start["frames"], start["iteration"]
         best = start["extra"].get("best_eval_return", -math.inf)
 
