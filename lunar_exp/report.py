@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from lunar_exp import jsonio
+from lunar_exp.rl.logger import condition
 from lunar_exp.task.metrics import METRICS as EPISODE_METRICS
 
 # The report's columns: the last evaluation's episode metrics (lunar_exp.task.metrics), then
@@ -34,16 +35,11 @@ def find_runs(paths) -> list[Path]:
     return runs
 
 
-# Overrides that do not make a run a different condition.
-_NOT_A_CONDITION = ("seed=", "hydra.", "hydra/", "resume=", "wandb.", "threads=", "device=")
-
-
 def _label(info: dict) -> str:
-    """What a run is a run of: every override but the seed (and bookkeeping), or for runs
-    without recorded overrides the reward choice."""
+    """What a run is a run of (rl/logger.condition), or for runs without recorded overrides
+    the reward choice."""
     if "overrides" in info:
-        kept = sorted(o for o in info["overrides"] if not o.lstrip("+~").startswith(_NOT_A_CONDITION))
-        return " ".join(kept) or "default"
+        return condition(info["overrides"])
     return info.get("choices", {}).get("reward", "unknown")
 
 

@@ -48,7 +48,7 @@ def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict
     if overrides is not None:              # the command line's (programmatic runs have none)
         info["overrides"] = list(overrides)
     (run_dir / "run_info.json").write_text(jsonio.dumps(info, indent=2))
-    logger = RunLogger(cfg, run_dir, choices=choices, group=group)
+    logger = RunLogger(cfg, run_dir, choices=choices, group=group, overrides=overrides)
     try:
         summary = train(cfg, run_dir, logger, progress=progress)
         logger.summary(summary)

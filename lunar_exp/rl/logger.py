@@ -9,8 +9,24 @@ from omegaconf import OmegaConf
 from lunar_exp import jsonio
 
 
+# Overrides that do not make a run a different condition (the same arm, another seed or box).
+NOT_A_CONDITION = ("seed=", "hydra.", "hydra/", "resume=", "wandb.", "threads=", "device=")
+JOB_TYPE_MAX = 64                 # wandb's limit
+
+
+def condition(overrides) -> str:
+    """What a run is a run of: its command-line overrides but the seed and bookkeeping, sorted
+    ("default" for none). The report groups runs by it and wandb's job_type is it."""
+    kept = sorted(o for o in map(str, overrides) if not o.lstrip("+~").startswith(NOT_A_CONDITION))
+    return " ".join(kept) or "default"
+
+
 class RunLogger:
-    def __init__(self, cfg, run_dir: Path, choices: dict | None = None, group: str | None = None):
+    """overrides: the run's command-line overrides (a sweep job's): wandb's job_type is their
+    condition, the run name `<condition>-s<seed>`, and each override and the seed a tag."""
+
+    def __init__(self, cfg, run_dir: Path, choices: dict | None = None, group: str | None = None,
+                 overrides=None):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.metrics_path = self.run_dir / "metrics.jsonl"
@@ -24,12 +40,14 @@ class RunLogger:
             import wandb
 
             choices = choices or {}
+            arm = condition(overrides or [])
+            tags = [f"{k}={v}" for k, v in sorted(choices.items()) if not k.startswith("hydra")]
+            tags += [o for o in map(str, overrides or []) if not o.startswith("hydra")]
+            tags += [f"seed={cfg.seed}", *w.tags]
             self._wandb = wandb.init(
                 project=w.project, entity=w.entity, mode=w.mode, dir=str(self.run_dir),
-                group=w.group or group or "single",
-                job_type=f"reward={choices.get('reward', 'unknown')}",
-                tags=[f"{k}={v}" for k, v in sorted(choices.items()) if not k.startswith("hydra")]
-                + list(w.tags),
+                group=w.group or group or "single", name=f"{arm}-s{cfg.seed}",
+                job_type=arm[:JOB_TYPE_MAX], tags=sorted(set(t[:64] for t in tags)),
                 config=OmegaConf.to_container(cfg, resolve=True), reinit="finish_previous")
 
     def log(self, row: dict, step: int, videos: dict | None = None):
