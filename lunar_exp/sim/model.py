@@ -23,9 +23,9 @@ from lunar_exp.sim import names as N
 from lunar_exp.sim.episode import Episode, apply_episode, place_robot
 from lunar_exp.sim.robot import LunarQuadruped
 from lunar_exp.sim.robot_params import nominal_posture
+from lunar_exp.sim.sensors import SensorLayout
 from lunar_exp.sim.surface import BURIED_DEPTH
 from lunar_exp.sim.terrain import LunarTerrain
-from lunar_exp.sim.sensors import SensorLayout
 
 
 class ModelIndex:

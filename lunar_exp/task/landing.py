@@ -14,14 +14,14 @@ import numpy as np
 from lunar_exp.config import plain, substeps
 from lunar_exp.sim import names as N
 from lunar_exp.sim import robot_params as R
+from lunar_exp.sim.sensors import SensorLayout
 from lunar_exp.task import geometry as G
-from lunar_exp.task.action import action_map, action_size
-from lunar_exp.task.control import VIEW, ControllerView
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
+from lunar_exp.task.action import action_map, action_size
+from lunar_exp.task.control import VIEW, ControllerView
 from lunar_exp.task.impact import measure as impact_measure, windowed
 from lunar_exp.task.rewards import RewardFunction, StepContext
-from lunar_exp.sim.sensors import SensorLayout
 from lunar_exp.task.signals import Signals, extract
 from lunar_exp.task.terminations import CAUSE, Limits, TerminationContext, failure_cause
 
