@@ -178,6 +178,9 @@ def check_policy(cfg) -> None:
             raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal "
                               "or policy=impedance)")
         check_checkpoint(cfg.checkpoint, cfg, "checkpoint")
+    elif cfg.checkpoint:
+        raise ConfigError(f"checkpoint={cfg.checkpoint}: policy={cfg.policy} runs no checkpoint; "
+                          "use policy=checkpoint (the default) or drop checkpoint=")
 
 
 def check(cfg) -> None:
@@ -185,6 +188,8 @@ def check(cfg) -> None:
     check_policy(cfg)
     if not isinstance(cfg.episodes, int) or not 1 <= cfg.episodes <= 100_000:
         raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, 100000]")
+    if cfg.export is True and cfg.policy != "checkpoint":
+        raise ConfigError(f"export=true: exports a checkpoint's actor; policy={cfg.policy} has none")
     if not isinstance(cfg.media, bool):
         raise ConfigError(f"media={cfg.media}: must be true or false")
     if cfg.video.enabled and not cfg.media:

@@ -187,6 +187,9 @@ def check_checkpoint(path, cfg, key: str) -> None:
     if key == "resume" and ck.get("extra", {}).get("policy_only"):
         raise ConfigError(f"resume={path}: a policy checkpoint (no optimizer state) cannot "
                           "continue training; resume from the run's last.pt")
+    if key == "resume" and cfg.algo.total_frames <= ck["frames"]:
+        raise ConfigError(f"algo.total_frames={cfg.algo.total_frames}: at or below the "
+                          f"{ck['frames']} frames of resume={path}; nothing would be trained")
     if key == "resume":                 # resume builds the networks from this config
         for k in ("name", "hidden", "activation"):
             mine = OmegaConf.to_container(cfg.algo, resolve=True)[k]
@@ -197,6 +200,7 @@ def check_checkpoint(path, cfg, key: str) -> None:
 
 # Upper bounds where a value would exhaust memory or time before anything useful happens.
 MAX_PROTRUSIONS = 400          # arena geoms (stack-facts measured 40-400)
+MAX_MASS = 10_000.0            # kg: 30x the paper's heaviest robot (a typo, not a lander)
 DEVICES = ("auto", "cpu", "cuda")
 MAX_VIDEO_PX = 3840           # px of one picture's side (4K)
 MAX_VIDEO_EPISODES = 64
@@ -267,8 +271,13 @@ def validate(cfg, config_name: str | None = None) -> None:
     _num(cfg, "env.solver.noslip_iterations", lo=0, integer=True)
     if env.solver.cone not in ("pyramidal", "elliptic"):
         raise ConfigError(f"env.solver.cone={env.solver.cone!r}: allowed ['pyramidal', 'elliptic']")
-    _pair(env.protrusions.radius, "env.protrusions.radius")
-    _pair(env.protrusions.height_fraction, "env.protrusions.height_fraction")
+    if _pair(env.protrusions.radius, "env.protrusions.radius")[0] <= 0:
+        raise ConfigError(f"env.protrusions.radius={list(env.protrusions.radius)}: radii must be "
+                          "positive (m)")
+    lo, hi = _pair(env.protrusions.height_fraction, "env.protrusions.height_fraction")
+    if lo <= 0 or hi > 2:
+        raise ConfigError(f"env.protrusions.height_fraction={[lo, hi]}: a cap height per radius "
+                          "in (0, 2] (2: the whole sphere above the surface)")
     _num(cfg, "env.soil.internal_friction_angle", lo=0, hi=90, lo_open=True, hi_open=True)
     _num(cfg, "env.soil.stiffness_modulus", lo=0, lo_open=True)
     _num(cfg, "env.soil.damping_ratio", lo=0)
@@ -279,7 +288,7 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"env.solver.integrator={env.solver.integrator!r}: the PD is exact only "
                           "with 'Euler' (docs/formulation.md)")
 
-    _num(cfg, "robot.total_mass", lo=0, lo_open=True)
+    _num(cfg, "robot.total_mass", lo=0, hi=MAX_MASS, lo_open=True)
     for k in ("thigh_length", "shank_length", "link_radius", "joint_mass", "thigh_mass",
               "shank_mass", "foot_mass", "foot_radius", "foot_thickness"):
         _num(cfg, f"robot.leg.{k}", lo=0, lo_open=True)
@@ -368,10 +377,16 @@ def validate(cfg, config_name: str | None = None) -> None:
     if "train_boundary" in cfg:
         _num(cfg, "train_boundary.share", lo=0, hi=1)
         _num(cfg, "train_boundary.width", lo=0, hi=0.5, lo_open=True)
-        for name in cfg.train_boundary.targets:
+        targets = list(cfg.train_boundary.targets)
+        for name in targets:
             if name not in E.TARGETS:
                 raise ConfigError(f"train_boundary.targets: unknown randomization target "
                                   f"{name!r}; known: {list(E.TARGETS)}")
+        if len(set(targets)) != len(targets):
+            raise ConfigError(f"train_boundary.targets={targets}: names a target twice")
+        if cfg.train_boundary.share > 0 and not targets:
+            raise ConfigError(f"train_boundary.share={cfg.train_boundary.share}: boundary "
+                              "episodes need train_boundary.targets (empty)")
     _num(cfg, "threads", lo=1, hi=256, integer=True)
     dev = str(cfg.get("device"))
     if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):

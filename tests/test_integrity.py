@@ -82,6 +82,15 @@ BAD_TRAIN = [
     (["-m", "seed=0,1", "env.slope=0,95"], "env.slope=95"), (["-m", "env.slop=0,8"], "env.slop"),
     (["--cfg", "job", "rewrd=paper"], "+rewrd=paper"),
     (["+experiment=smoke", "algo.hidden=[8,8]", "resume=__CHECKPOINT__"], "algo.hidden"),
+    (["+experiment=smoke", "algo.total_frames=1024", "resume=__CHECKPOINT__"],
+     "algo.total_frames=1024: at or below the 1024 frames"),
+    (["env.protrusions.radius=[-0.2,-0.1]"], "env.protrusions.radius"),
+    (["env.protrusions.radius=[0,0]"], "env.protrusions.radius"),
+    (["env.protrusions.height_fraction=[-1,2]"], "env.protrusions.height_fraction"),
+    (["robot.total_mass=1e300"], "robot.total_mass"),
+    (["+experiment=smoke", "algo.minibatch_size=300"], "algo.minibatch_size=300: does not divide"),
+    (["train_boundary.share=0.25", "train_boundary.targets=[]"], "train_boundary.targets (empty)"),
+    (["train_boundary.targets=[slope,slope]"], "train_boundary.targets"),
 ]
 
 
@@ -287,7 +296,10 @@ BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoi
                 (["policy=nominal", "episodes=1.5"], "episodes"),
                 (["policy=nominal", "scenario=tc9"], "scenario/tc9"),
                 (["policy=nominal", "+foo=1"], "foo"),
-                (["policy=impedance", "controller.damping_scale=-1"], "controller.damping_scale")]
+                (["policy=impedance", "controller.damping_scale=-1"], "controller.damping_scale"),
+                (["policy=nominal", "checkpoint=policies/residual_rollout32k.pt"],
+                 "policy=nominal runs no checkpoint"),
+                (["policy=impedance", "export=true"], "export=true")]
 
 
 @pytest.mark.parametrize("argv, needle", BAD_EVALUATE, ids=[" ".join(a) for a, _ in BAD_EVALUATE])

@@ -40,6 +40,9 @@ class PPO(ActorCritic):
         if a.minibatch_size > frames_per_batch(a):
             raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: larger than a batch "
                               f"({batch_text(a)})")
+        if frames_per_batch(a) % a.minibatch_size:
+            raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: does not divide the batch "
+                              f"({batch_text(a)}); the remainder would never be trained on")
         for k in ("gamma", "gae_lambda"):
             check_number(cfg, f"algo.{k}", lo=0, hi=1)
         for k in ("lr", "clip_epsilon", "max_grad_norm", "target_kl", "reward_scale"):
