@@ -178,7 +178,7 @@ def check_policy(cfg) -> None:
             raise ConfigError("checkpoint: required with policy=checkpoint (or policy=nominal "
                               "or policy=impedance)")
         check_checkpoint(cfg.checkpoint, cfg, "checkpoint")
-    elif cfg.checkpoint:
+    elif isinstance(cfg.checkpoint, str) and cfg.checkpoint:   # (a preset's is a mapping)
         raise ConfigError(f"checkpoint={cfg.checkpoint}: policy={cfg.policy} runs no checkpoint; "
                           "use policy=checkpoint (the default) or drop checkpoint=")
 
