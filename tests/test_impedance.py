@@ -14,42 +14,28 @@ from lunar_exp.rl.impedance import ImpedancePolicy
 from lunar_exp.task.control import GAINS
 from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
+from impedance_inputs import IDENTITY, observations, pitch_slots
 
 ROOT = Path(__file__).resolve().parent.parent
-IDENTITY = {"stiffness_scale": 1.0, "damping_scale": 1.0, "extension": 0.0, "retraction": 0.0,
-            "retraction_start": 0.6, "attitude_gain": 0.0, "attitude_rate_gain": 0.0}
-
-
 @pytest.fixture(scope="module")
 def cfg():
     return compose(["policy=impedance"], config_name="evaluate")
 
 
-def _obs(rng, n=5, contact=1.0, clearance=0.4):
-    obs = torch.tensor(rng.normal(0.0, 0.05, (n, O.SIZE)), dtype=torch.float32)
-    obs[:, O.LAYOUT["foot_contact"]] = contact
-    obs[:, O.LAYOUT["clearance"]] = clearance
-    return obs
-
-
-def _pitch_slots():
-    return [N.JOINTS.index(f"{leg}_{k}") for leg in N.LEGS for k in ("hip_pitch", "knee_pitch")]
-
-
 def test_the_pd_s_own_gains_are_the_nominal_posture(cfg):
     pol = ImpedancePolicy(cfg, IDENTITY)
-    assert torch.equal(pol.act(_obs(np.random.default_rng(0))), torch.zeros(5, N.N_JOINTS))
+    assert torch.equal(pol.act(observations(np.random.default_rng(0))), torch.zeros(5, N.N_JOINTS))
 
 
 def test_the_residual_shapes_the_pd_into_the_impedance(cfg):
     """tau = Kp (Delta - dev) - Kd qd must equal rho Kp (-dev) - eta Kd qd (no extension)."""
     rho, eta = 0.6, 1.8
     pol = ImpedancePolicy(cfg, {**IDENTITY, "stiffness_scale": rho, "damping_scale": eta})
-    obs = _obs(np.random.default_rng(1))
+    obs = observations(np.random.default_rng(1))
     delta = pol.act(obs) * math.radians(cfg.task.action.scale_deg)
     o = O.split(obs)
     kp, kd = cfg.robot.pd.kp, cfg.robot.pd.kd
-    s = _pitch_slots()
+    s = pitch_slots()
     dev, qd = o["joint_pos"][:, s], o["joint_vel"][:, s]
     torch.testing.assert_close(kp * (delta[:, s] - dev) - kd * qd, -rho * kp * dev - eta * kd * qd,
                                rtol=1e-5, atol=1e-4)
@@ -113,7 +99,7 @@ def test_per_env_gains_act_as_each_env_s_own_controller(cfg):
     rng = np.random.default_rng(4)
     rows = [{k: float(v) + 0.1 * i * (k != "retraction_start") for k, v in cfg.controller.items()
              if k in GAINS} for i in range(3)]
-    obs = _obs(rng, n=3, contact=1.0, clearance=0.55)
+    obs = observations(rng, n=3, contact=1.0, clearance=0.55)
     batch = ImpedancePolicy(cfg, {k: [r[k] for r in rows] for k in GAINS}).act(obs)
     for i, r in enumerate(rows):
         torch.testing.assert_close(batch[i], ImpedancePolicy(cfg, r).act(obs[i:i + 1])[0])
@@ -189,7 +175,7 @@ def test_a_gain_action_is_the_law_with_those_gains(cfg):
         view = ControllerView.from_observation(O.split(obs.numpy()))
         return torch.from_numpy(modulation(view, a.numpy()))
 
-    obs = _obs(np.random.default_rng(5), n=4, clearance=0.5)
+    obs = observations(np.random.default_rng(5), n=4, clearance=0.5)
     law = pol.act(obs)
     a = torch.zeros(4, len(N.LEGS), len(LEG_GAINS))
     # (float32 gains against the law's float ones: equal to rounding)

@@ -11,29 +11,14 @@ import torch
 
 from lunar_exp.config import compose
 from lunar_exp.rl.impedance import ImpedancePolicy
-from lunar_exp.sim import names as N
 from lunar_exp.task import observations as O
+from impedance_inputs import IDENTITY, observations, pitch_slots
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = "policies/residual_rollout32k.pt"        # the shipped default policy
-IDENTITY = {"stiffness_scale": 1.0, "damping_scale": 1.0, "extension": 0.0, "retraction": 0.0,
-            "retraction_start": 0.6, "attitude_gain": 0.0, "attitude_rate_gain": 0.0}
-
-
 @pytest.fixture(scope="module")
 def cfg():
     return compose(["policy=impedance"], config_name="evaluate")
-
-
-def _obs(rng, n=5, contact=1.0, clearance=0.4):
-    obs = torch.tensor(rng.normal(0.0, 0.05, (n, O.SIZE)), dtype=torch.float32)
-    obs[:, O.LAYOUT["foot_contact"]] = contact
-    obs[:, O.LAYOUT["clearance"]] = clearance
-    return obs
-
-
-def _pitch_slots():
-    return [N.JOINTS.index(f"{leg}_{k}") for leg in N.LEGS for k in ("hip_pitch", "knee_pitch")]
 
 
 def _provenance(path: Path) -> dict:
@@ -76,7 +61,7 @@ def test_a_schedule_offsets_each_leg_from_its_first_contact(cfg):
     base = ImpedancePolicy(cfg, IDENTITY)                    # acts 0: the offset alone shows
     sched = ScheduledOffsets(base, knots, end, dt)
     rng = np.random.default_rng(3)
-    obs = [_obs(rng, n=2, contact=0.0) for _ in range(3)] + [_obs(rng, n=2) for _ in range(10)]
+    obs = [observations(rng, n=2, contact=0.0) for _ in range(3)] + [observations(rng, n=2) for _ in range(10)]
     for o in obs:
         assert torch.equal(sched.act(o), base.act(o))
     e = np.zeros((2, 4, 3))
@@ -85,7 +70,7 @@ def test_a_schedule_offsets_each_leg_from_its_first_contact(cfg):
     sched.set_offsets(e)
     obs[1][1, O.LAYOUT["foot_contact"]] = 1.0         # env 1 touches at step 1, env 0 at step 3
     ext = base.ext.reshape(4, 2) / base.authority
-    s = torch.tensor(_pitch_slots()).reshape(4, 2)
+    s = torch.tensor(pitch_slots()).reshape(4, 2)
     for k, o in enumerate(obs):
         a = sched.act(o)
         for env, leg, touch in ((0, 1, 3), (1, 3, 1)):
