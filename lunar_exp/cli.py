@@ -19,6 +19,10 @@ MAX_CHECKED_JOBS = 64
 # and then ignored).
 RENAMED = {"algo.frames_per_batch": "algo.rollout_length (steps per env per update; frames per "
                                     "batch = algo.rollout_length x algo.num_envs)"}
+# Group options that moved to another group: group=option -> its new place.
+MOVED = {f"reward={v}": f"variant={v} (it changes the {what}, not the reward)"
+         for v, what in (("world_frame", "observation"), ("no_dr", "randomization"),
+                         ("end_to_end", "action"))}
 
 
 def refuse(message: str, code: int = 2):
@@ -126,6 +130,8 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
         key = a.split("=")[0].lstrip("+~")
         if key in RENAMED:
             refuse(f"{key}: no longer a key; use {RENAMED[key]}")
+        if a.lstrip("+") in MOVED:
+            refuse(f"{a}: no longer a reward option; use {MOVED[a.lstrip('+')]}")
     try:
         jobs = _jobs(overrides)
     except Exception as e:  # noqa: BLE001 - override syntax

@@ -87,8 +87,10 @@ def check_schema(cfg, config_name: str = "config") -> None:
             if k == "hydra" and not path:
                 continue
             if k not in ref:
-                raise ConfigError(f"{key}: unknown key; known under {path[:-1] or 'the root'}: "
-                                  f"{sorted(ref)}")
+                which = f" of algo.name={node['name']} (conf/algo/{node['name']}.yaml; choose an " \
+                    "algorithm with algo=NAME)" if path == "algo." and "name" in node else ""
+                raise ConfigError(f"{key}: unknown key{which}; known under "
+                                  f"{path[:-1] or 'the root'}: {sorted(ref)}")
             r = ref[k]
             if key in _OPEN:
                 if not isinstance(v, dict):

@@ -84,6 +84,7 @@ BAD_TRAIN = [
     (["+experiment=smoke", "algo.hidden=[8,8]", "resume=__CHECKPOINT__"], "algo.hidden"),
     (["+experiment=smoke", "algo.total_frames=1024", "resume=__CHECKPOINT__"],
      "algo.total_frames=1024: at or below the 1024 frames"),
+    (["reward=world_frame"], "no longer a reward option; use variant=world_frame"),
     (["env.protrusions.radius=[-0.2,-0.1]"], "env.protrusions.radius"),
     (["env.protrusions.radius=[0,0]"], "env.protrusions.radius"),
     (["env.protrusions.height_fraction=[-1,2]"], "env.protrusions.height_fraction"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
 from pathlib import Path
 
@@ -66,6 +67,9 @@ class _Stop:
     def _handle(self, signum, frame):
         if self.requested is not None and self.interruptible:
             raise KeyboardInterrupt
+        if self.requested is None:
+            print(f"\n{signal.Signals(signum).name}: stopping at the next control step; last.pt, "
+                  "then one evaluation (a second Ctrl-C skips it)", file=sys.stderr, flush=True)
         self.requested = signal.Signals(signum).name
 
     def __exit__(self, *exc):
