@@ -16,7 +16,9 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 def compose(overrides=(), config_name: str = "config") -> DictConfig:
     """The composed config (a fresh copy: callers may edit it), as Hydra composes it: the
-    group choices build the defaults list, then the key=value overrides apply in order."""
+    group choices build the defaults list, then the key=value overrides apply in order. The
+    composition of each set of group choices is kept for the process: an edit of conf/ shows
+    in a new process (or after `_composed.cache_clear()`)."""
     if GlobalHydra.instance().is_initialized():
         # Inside a running Hydra app (a job, a launcher's worker): its search path is ours.
         return hydra_compose(config_name=config_name, overrides=list(overrides))
