@@ -179,11 +179,11 @@ def check_checkpoint(path, cfg, key: str) -> None:
     p = Path(str(path))
     if not p.is_file():
         raise ConfigError(f"{key}={path}: no such checkpoint file")
-    from lunar_exp.rl.policies import checkpoint_policy
+    from lunar_exp.rl.policies import checkpoint_algorithm
 
     try:
         ck = load(p, cfg)
-        checkpoint_policy(p, cfg)      # its networks build and take its state, before any run
+        checkpoint_algorithm(ck, p)     # its networks build and take its state, before any run
     except CheckpointError as e:        # its message starts "checkpoint PATH: ..."
         raise ConfigError(str(e) if key == "checkpoint" else f"{key}: {e}") from None
     if key == "resume" and ck.get("extra", {}).get("policy_only"):

@@ -25,17 +25,25 @@ def checkpoint_policy(path, cfg=None):
     """-> (the checkpoint's algorithm, its evaluation policy, description). With cfg, the
     checkpoint must fit that config's robot (lunar_exp.rl.checkpoint.load)."""
     from lunar_exp.rl import checkpoint as ckpt_io
-    from lunar_exp.rl.algorithms import make_algorithm
-    from lunar_exp.task import observations as O
 
     ck = ckpt_io.load(path, cfg)
+    algo = checkpoint_algorithm(ck, path)
+    return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
+
+
+def checkpoint_algorithm(ck: dict, path):
+    """A loaded checkpoint (rl.checkpoint.load) -> its algorithm with its state, built from its
+    own config; a state that does not fit is a CheckpointError naming `path`."""
+    from lunar_exp.rl import checkpoint as ckpt_io
+    from lunar_exp.rl.algorithms import make_algorithm
+    from lunar_exp.task import observations as O
     from lunar_exp.task.action import action_size
 
     config = OmegaConf.create(ck["config"])
     algo = make_algorithm(config.algo, O.layout_of(config.task.observation).size, "cpu",
                           action_size(config))
     ckpt_io.load_state(algo, ck, path, with_optimizer=False)
-    return algo, algo.evaluation_policy(), f"checkpoint {path} (frames {ck['frames']})"
+    return algo
 
 
 @torch.no_grad()

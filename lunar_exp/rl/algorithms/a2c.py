@@ -12,9 +12,7 @@ from tensordict import TensorDict
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
 
-from lunar_exp.config import check_number
-from lunar_exp.rl.algorithms.base import (ActorCritic, TrainingDiverged, check_collection,
-                                          check_networks)
+from lunar_exp.rl.algorithms.base import ActorCritic, TrainingDiverged, check_actor_critic
 from lunar_exp.sim.names import N_JOINTS
 
 
@@ -23,14 +21,7 @@ class A2C(ActorCritic):
 
     @staticmethod
     def check_config(cfg) -> None:
-        check_collection(cfg)
-        check_networks(cfg)
-        for k in ("gamma", "gae_lambda"):
-            check_number(cfg, f"algo.{k}", lo=0, hi=1)
-        for k in ("lr", "max_grad_norm", "reward_scale"):
-            check_number(cfg, f"algo.{k}", lo=0, lo_open=True)
-        for k in ("entropy_coef", "value_coef"):
-            check_number(cfg, f"algo.{k}", lo=0)
+        check_actor_critic(cfg)
 
     def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
         self._build(algo_cfg, obs_size, action_size, device)

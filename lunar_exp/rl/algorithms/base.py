@@ -95,6 +95,20 @@ def check_networks(cfg) -> None:
     check_number(cfg, "algo.init_std", lo=0, lo_open=True)
 
 
+def check_actor_critic(cfg, positive=()) -> None:
+    """The keys every ActorCritic algorithm reads: collection, networks, the discount and GAE,
+    the learning rate, gradient limit and reward scale (and `positive`: more keys > 0), the
+    losses' weights."""
+    check_collection(cfg)
+    check_networks(cfg)
+    for k in ("gamma", "gae_lambda"):
+        check_number(cfg, f"algo.{k}", lo=0, hi=1)
+    for k in ("lr", "max_grad_norm", "reward_scale", *positive):
+        check_number(cfg, f"algo.{k}", lo=0, lo_open=True)
+    for k in ("entropy_coef", "value_coef"):
+        check_number(cfg, f"algo.{k}", lo=0)
+
+
 class ActorCritic:
     """What the actor-critic algorithms share: the networks and normalizers of
     lunar_exp.rl.models (so checkpoints, evaluation and export treat them alike), the two

@@ -12,7 +12,7 @@ from torchrl.objectives.value import GAE
 
 from lunar_exp.config import ConfigError, check_number
 from lunar_exp.rl.algorithms.base import (ActorCritic, TrainingDiverged, batch_text,
-                                          check_collection, check_networks, frames_per_batch)
+                                          check_actor_critic, frames_per_batch)
 from lunar_exp.sim.names import N_JOINTS
 
 
@@ -28,8 +28,7 @@ class PPO(ActorCritic):
 
     @staticmethod
     def check_config(cfg) -> None:
-        check_collection(cfg)
-        check_networks(cfg)
+        check_actor_critic(cfg, positive=("clip_epsilon", "target_kl"))
         a = cfg.algo
         if a.lr_schedule not in LR_SCHEDULES:
             raise ConfigError(f"algo.lr_schedule={a.lr_schedule!r}: allowed {list(LR_SCHEDULES)}")
@@ -43,12 +42,6 @@ class PPO(ActorCritic):
         if frames_per_batch(a) % a.minibatch_size:
             raise ConfigError(f"algo.minibatch_size={a.minibatch_size}: does not divide the batch "
                               f"({batch_text(a)}); the remainder would never be trained on")
-        for k in ("gamma", "gae_lambda"):
-            check_number(cfg, f"algo.{k}", lo=0, hi=1)
-        for k in ("lr", "clip_epsilon", "max_grad_norm", "target_kl", "reward_scale"):
-            check_number(cfg, f"algo.{k}", lo=0, lo_open=True)
-        for k in ("entropy_coef", "value_coef"):
-            check_number(cfg, f"algo.{k}", lo=0)
 
     def __init__(self, algo_cfg, obs_size: int, device, action_size: int = N_JOINTS):
         self._build(algo_cfg, obs_size, action_size, device)
