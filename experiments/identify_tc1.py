@@ -1,24 +1,25 @@
 """Identify what the paper does not give from its test condition 1 (200 kg, 0.3 m/s, flat)
-only; TC2 and TC3 stay held out for experiments/test_conditions.py.
+only, simulated as flown (conf/scenario/tc1.yaml over the nominal episode: the rig's CoM
+offset included); TC2 and TC3 stay held out for experiments/test_conditions.py.
 
-Unknowns (bounds): the nominal stance (hip and knee pitch), the knee spring's anchors, the
-drive train's damping and reflected inertia, the foot pad's radius (its area carries the soil
-pressure), the soil's stiffness modulus (within the soil
-table's 840-2800 kPa/m) and contact damping ratio; the gear ratio in closed form (it only
-scales motor speed). Never fitted: anything the paper gives (Table 1, the PD table, masses,
-the test conditions themselves).
+Unknowns (`UNKNOWNS`, each bound with its reason): the nominal stance (hip and knee pitch),
+the knee spring's anchors, the drive train's damping and reflected inertia, the foot pad's
+radius (its area carries the soil pressure), the soil's stiffness modulus (the soil table's
+840-2800 kPa/m), contact damping ratio, and the compaction's yield pressure and viscosity;
+the gear ratio in closed form (it only scales motor speed). Never fitted: anything the paper
+gives (Table 1, the PD table, masses, the test conditions themselves).
 
-Targets, all from TC1's tables: hip- and knee-pitch motor speed and joint torque, each the
-mean over the four legs (weight 1 each; see `pairs`), the leg sensor's peak FZ (mean over
-legs, weight 0.25) and its lever arm |MY| / FZ, the mean over legs of the peak ratios
-(weight 0.5): the horizontal distance from the sensor at the leg's mount to the foot; and that
-the robot is at rest from 2.5 s (base speed < 5 mm/s; a hinge, weight 1), as the hardware's
-attitude at landing completion shows it is.
+Targets, all from TC1's tables, each the mean over the four legs (see `pairs`): the pitch
+joints' motor speed and joint torque (weight 1 each), the hip roll's (0.25 each), the leg
+sensor's peak FZ and FX (0.25 each), FY (0.1) and its lever arm |MY| / FZ (0.5): the
+horizontal distance from the sensor at the leg's mount to the foot; the touchdowns (a hinge
+on the most of any foot over the hardware's 3, weight 1); and that the robot is at rest from
+2.5 s (base speed < 5 mm/s; a hinge, weight 1), as the hardware's attitude at landing
+completion shows it is.
 Loss: weighted sum of squared log ratios sim / measured (a relative error, symmetric in over-
-and under-estimate). One deterministic episode per evaluation (randomization=none with TC1's
-values; 4 s). Search in the unit box of the bounds: the conf's start, an earlier fit's
-stance and a Latin hypercube of starts, then Nelder-Mead from the best four (the loss has
-several basins).
+and under-estimate). One deterministic episode per evaluation (4 s). Search in the unit box of
+the bounds: the table's starts and a Latin hypercube of starts, then Nelder-Mead from the best
+four (the loss has several basins).
 
 Run:  python -m experiments.identify_tc1 --evals 640 --out DIR        (stage 1, ~12 min)
       python -m experiments.identify_tc1 --refine-from DIR/identification_tc1.json \
@@ -43,29 +44,39 @@ from experiments.common import ROOT, latin_hypercube, nelder_mead, write_json_re
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
-from lunar_exp.envs.factory import scenario_randomization
+from lunar_exp.envs.factory import flown_randomization
 from lunar_exp.rl.policies import NominalPolicy
 from lunar_exp.sim import names as N
 
-# config key -> (low, high, start)
+# config key -> (low, high, start), each bound with its reason
 UNKNOWNS = {
-    "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -30.0),     # joint range -90..30
-    "robot.nominal_posture_deg.knee_pitch": (-150.0, -5.0, -40.0),  # joint range -180..70
-    "robot.spring.thigh_anchor": (0.10, 0.45, 0.30),
-    "robot.spring.shank_anchor": (0.04, 0.20, 0.12),
-    "robot.motor_damping": (0.0, 5.0, 0.5),
-    "robot.motor_armature": (0.001, 5.0, 0.05),     # rotor inertia x gear^2: up to ~5 kg m^2
-    "robot.leg.foot_radius": (0.06, 0.2, 0.1),
-    "env.soil.stiffness_modulus": (840.0, 2800.0, 1500.0),
-    "env.soil.damping_ratio": (0.05, 1.0, 0.7),
+    "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -20.0),     # joint range -90..30
+    "robot.nominal_posture_deg.knee_pitch": (-150.0, -5.0, -12.0),  # joint range -180..70
+    # the spring's anchors: on the thigh between the hip axis and the knee; the knee lever
+    # short enough to fit inside the shank's 0.5 m and the PFBM's bracket
+    "robot.spring.thigh_anchor": (0.10, 0.45, 0.17),
+    "robot.spring.shank_anchor": (0.04, 0.20, 0.15),
+    # gearbox viscous friction at the joint: 0 (ideal) to 5 N m s/rad (a harmonic drive's
+    # no-load loss at the knee's 1000 rpm motor speed, reflected)
+    "robot.motor_damping": (0.0, 5.0, 2.0),
+    # reflected rotor inertia = rotor inertia x gear ratio^2: a frameless motor of ~0.8 N m
+    # (140 N m / ~170) has a rotor of 1e-5 to 1.4e-4 kg m^2, x 170^2 = 0.3-4.0 kg m^2
+    "robot.motor_armature": (0.3, 4.0, 1.5),
+    # the pad carries the soil pressure on pi r^2: a 0.6 kg pad (Table 1) of thin aluminium
+    # or composite with a rim, 0.06-0.25 m radius
+    "robot.leg.foot_radius": (0.06, 0.25, 0.15),
+    "env.soil.stiffness_modulus": (840.0, 2800.0, 1800.0),           # the soil table
+    "env.soil.damping_ratio": (0.05, 1.0, 0.6),
+    # where the surface layer starts to compact: above the stance's own pressure at rest
+    # (~0.7 kPa per pad at 200 kg) up to a dense regolith's 10 kPa
+    "env.soil.compaction.yield_pressure": (0.3, 10.0, 2.0),
+    "env.soil.compaction.viscosity": (0.0, 40.0, 5.0),                # kPa s/m
 }
-# A start besides the conf's: the best stance of an earlier TC1 fit of this model (before the
-# free-fall posture and touchdown-speed fixes), a spring-loaded basin the hypercube can miss.
-EARLIER_FIT = {"robot.nominal_posture_deg.hip_pitch": -24.95,
-               "robot.nominal_posture_deg.knee_pitch": -110.0, "robot.spring.thigh_anchor": 0.40,
-               "robot.spring.shank_anchor": 0.13, "robot.motor_damping": 0.01,
-               "robot.motor_armature": 0.0054, "robot.leg.foot_radius": 0.142,
-               "env.soil.stiffness_modulus": 1547.0, "env.soil.damping_ratio": 0.67}
+# The model identified, besides the unknowns: the compacting regolith's candidate (a yielding
+# soil under a one-contact pad on a stiffer ankle, docs/studies/compacting_regolith.md); empty
+# once conf/ carries it.
+MODEL = ["env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
+         "robot.leg.ankle.stiffness=200.0", "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6"]
 GEAR_BOUNDS = (30.0, 300.0)
 STEPS = 200                 # 4 s: the impact, its rebound, and whether the stance is at rest
 REST_FROM_S = 2.5           # the hardware's TC1 attitude at landing completion equals its
@@ -75,16 +86,18 @@ UNUSABLE = 100.0            # loss of a stance that cannot stand on its feet at 
 
 
 def simulate(values: dict) -> dict:
-    """TC1 with these unknowns, gear ratio 1: the simulated quantities the targets compare."""
-    over = [f"{k}={v}" for k, v in values.items()] + ["robot.gear_ratio=1.0"]
+    """TC1 as flown with these unknowns, gear ratio 1: the simulated quantities the targets
+    compare."""
+    over = MODEL + [f"{k}={v}" for k, v in values.items()] + ["robot.gear_ratio=1.0"]
     cfg = compose(["scenario=tc1", "randomization=none", "task.success.terminate=false",
                    "task.action.base=nominal", *over])        # the nominal posture's landing
-    rec = record_episode(cfg, NominalPolicy(), scenario_randomization(cfg), seed=0,
+    rec = record_episode(cfg, NominalPolicy(), flown_randomization(cfg), seed=0,
                          max_steps=STEPS)
     w = np.abs(T.leg_wrench(rec)).max(0)                      # (4, 6) peak |FX..MZ|
     v = np.linalg.norm(rec.sensor(N.S_LINVEL), axis=-1)[int(REST_FROM_S / rec.dt):]
-    return {"speed": T.motor_speed_rpm(rec), "torque": T.joint_torque(rec),
-            "fz": w[:, 2], "lever": float(np.mean(w[:, 4] / np.maximum(w[:, 2], 1e-9))),
+    return {"speed": T.motor_speed_rpm(rec), "torque": T.joint_torque(rec), "wrench": w,
+            "lever": float(np.mean(w[:, 4] / np.maximum(w[:, 2], 1e-9))),
+            "touchdowns": max(len(t) for t in T.touchdowns_ms(rec)),
             # an episode that failed (fell, hit the body) before REST_FROM_S never rests
             "rest_speed": float(v.max()) if len(v) else FAILED_SPEED}
 
@@ -93,28 +106,39 @@ def targets() -> dict:
     hw = T.measured("tc1")
     w = np.abs(np.array(hw["foot_wrench"], float))
     return {"speed": np.array(hw["motor_speed_rpm"], float),
-            "torque": np.array(hw["joint_torque_nm"], float),
-            "fz": w[:, 2], "lever": float(np.mean(w[:, 4] / w[:, 2]))}
+            "torque": np.array(hw["joint_torque_nm"], float), "wrench": w,
+            "lever": float(np.mean(w[:, 4] / w[:, 2])),
+            "touchdowns": max(len(t) for t in hw["touchdowns_ms"])}
+
+
+# (joint column, name, weight): the pitch joints carry the landing; the hip roll's speed and
+# torque are a tenth of theirs and set by the landing's asymmetry, so they weigh less
+JOINT_TARGETS = ((1, "hip_pitch", 1.0), (2, "knee_pitch", 1.0), (0, "hip_roll", 0.25))
+# (wrench column, name, weight): FZ and the lever |MY| / FZ place the foot and its load; FX
+# and FY are what the stance's splay and the asymmetry put sideways
+WRENCH_TARGETS = ((2, "fz", 0.25), (0, "fx", 0.25), (1, "fy", 0.1))
 
 
 def pairs(sim: dict, hw: dict) -> list[tuple[str, float, float, float]]:
-    """(name, simulated, measured, weight) of every target. The simulated landing is
-    symmetric (four equal legs: flat, vertical, level), the hardware's legs differ by up to
-    +-15 % about their mean (the rig's asymmetry), so each leg quantity is fitted to the mean
-    over the hardware's four legs; experiments/test_conditions.py then compares leg M01-1 and
-    the maximum as the paper does."""
+    """(name, simulated, measured, weight) of every target. Each leg quantity is fitted to the
+    mean over the four legs, as the simulated rig's CoM offset gives only part of the
+    hardware's leg-to-leg spread (+-15 % about the mean); experiments/test_conditions.py then
+    compares leg M01-1 and the maximum as the paper does."""
     out = []
-    for j, joint in ((1, "hip_pitch"), (2, "knee_pitch")):
+    for j, joint, weight in JOINT_TARGETS:
         for q in ("speed", "torque"):
-            out.append((f"{joint}.{q}", sim[q][:, j].mean(), hw[q][:, j].mean(), 1.0))
-    out.append(("fz", sim["fz"].mean(), hw["fz"].mean(), 0.25))
+            out.append((f"{joint}.{q}", sim[q][:, j].mean(), hw[q][:, j].mean(), weight))
+    for j, name, weight in WRENCH_TARGETS:
+        out.append((name, sim["wrench"][:, j].mean(), hw["wrench"][:, j].mean(), weight))
     out.append(("lever", sim["lever"], hw["lever"], 0.5))
     return out
 
 
 def gear_ratio(sim: dict, hw: dict) -> float:
-    """Least-squares gear ratio in log space over the four speed targets (closed form)."""
-    logs = [math.log(m / s) for name, s, m, _ in pairs(sim, hw) if name.endswith(".speed") and s > 0]
+    """Least-squares gear ratio in log space over the pitch joints' speed targets (closed
+    form; the hip roll's small speeds would let the asymmetry set it)."""
+    logs = [math.log(m / s) for name, s, m, _ in pairs(sim, hw)
+            if name in ("hip_pitch.speed", "knee_pitch.speed") and s > 0]
     return float(np.clip(math.exp(np.mean(logs)), *GEAR_BOUNDS))
 
 
@@ -125,7 +149,11 @@ def scaled(sim: dict, gear: float) -> dict:
 def loss(sim: dict, hw: dict) -> float:
     fit = sum(w * math.log(max(s, 1e-9) / m) ** 2 for _, s, m, w in pairs(sim, hw))
     # at rest, as the hardware is: a hinge on log(speed / REST_SPEED), weight 1
-    return float(fit + max(0.0, math.log(sim["rest_speed"] / REST_SPEED)) ** 2)
+    rest = max(0.0, math.log(sim["rest_speed"] / REST_SPEED)) ** 2
+    # feet that settle as the hardware's: a hinge on the most touchdowns of any foot over the
+    # hardware's most (3 in TC1), weight 1
+    hops = max(0.0, math.log(sim["touchdowns"] / hw["touchdowns"])) ** 2
+    return float(fit + rest + hops)
 
 
 def from_unit(u: np.ndarray) -> dict:
@@ -179,13 +207,12 @@ def main(argv=None):
                          for k, (lo, hi, _) in UNKNOWNS.items()]), args.evals)
     else:
         # The loss has several basins (a folded or a splayed stance, the spring doing more or
-        # less of the work): the conf's start, an earlier fit's stance and a Latin hypercube,
-        # then Nelder-Mead from the best few.
+        # less of the work): the table's starts and a Latin hypercube, then Nelder-Mead from
+        # the best few.
         rng = np.random.default_rng(args.seed)
         lhs = latin_hypercube(args.starts, dim, rng)
         first = np.array([(s - lo) / (hi - lo) for lo, hi, s in UNKNOWNS.values()])
-        earlier = np.array([(EARLIER_FIT[k] - lo) / (hi - lo) for k, (lo, hi, _) in UNKNOWNS.items()])
-        starts = sorted(((objective(u), i, u) for i, u in enumerate([first, earlier, *lhs])),
+        starts = sorted(((objective(u), i, u) for i, u in enumerate([first, *lhs])),
                         key=lambda t: t[:2])
         per_start = max(1, (args.evals - len(history)) // max(1, args.refine))
         for _, _, u in starts[:args.refine]:
@@ -194,6 +221,7 @@ def main(argv=None):
     sim = scaled(simulate(best["values"]), best["gear_ratio"])
     result = {
         "source": "paper section 8.1, test condition 1 (conf/measured/hardware.yaml: tc1)",
+        "model": MODEL,
         "fitted": {**best["values"], "robot.gear_ratio": round(best["gear_ratio"], 1)},
         "loss": best["loss"], "rest_speed_m_s": sim["rest_speed"],
         "targets": [{"name": n, "simulated": float(s), "measured": float(m), "weight": w,

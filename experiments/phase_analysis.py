@@ -17,7 +17,7 @@ from experiments.common import RESULTS, policies, write_result
 from lunar_exp.analysis.phases import phase_stats, plot, stats_markdown
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
-from lunar_exp.envs.factory import scenario_randomization
+from lunar_exp.envs.factory import flown_randomization
 from lunar_exp.evaluate import policy_config
 
 
@@ -35,7 +35,7 @@ def main(argv=None):
     for name, policy in policies(args.checkpoint).items():
         for sc in args.scenarios.split(","):
             cfg = policy_config(compose([f"scenario={sc}"]), name)
-            rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=args.seed,
+            rec = record_episode(cfg, policy, flown_randomization(cfg), seed=args.seed,
                                  max_steps=args.max_steps)
             stats = phase_stats(rec)
             png = f"phases_{name}_{sc}.png"

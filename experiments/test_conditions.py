@@ -26,7 +26,7 @@ from experiments.common import write_result
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
-from lunar_exp.envs.factory import scenario_randomization
+from lunar_exp.envs.factory import flown_randomization
 from lunar_exp.evaluate import policy_config
 
 SCENARIOS = ("tc1", "tc2", "tc3")
@@ -59,7 +59,7 @@ def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
     for sc in scenarios:
         cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE]),
                             policy_name)
-        rec = record_episode(cfg, policy, scenario_randomization(cfg), seed=seed,
+        rec = record_episode(cfg, policy, flown_randomization(cfg), seed=seed,
                              max_steps=max_steps)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
         parts.append(T.tables_markdown(rec, sc, policy_name))

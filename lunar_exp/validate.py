@@ -129,6 +129,8 @@ def _pair(cfg_node, key: str):
     return lo, hi
 
 
+FOOT_SHAPES = ("ellipsoid", "cylinder")      # lunar_exp.sim.robot.foot_pad
+
 # Physical bounds of randomization targets: name -> (low, low is exclusive, exclusive high).
 TARGET_BOUNDS = {
     "total_mass": (0, True, None), "inertia_scale": (0, True, None),
@@ -284,6 +286,9 @@ def validate(cfg, config_name: str | None = None) -> None:
     _num(cfg, "env.soil.stiffness_modulus", lo=0, lo_open=True)
     _num(cfg, "env.soil.damping_ratio", lo=0)
     _num(cfg, "env.soil.impedance", lo=0, hi=1, lo_open=True, hi_open=True)
+    _num(cfg, "env.soil.compaction.yield_pressure", lo=0, lo_open=True)
+    _num(cfg, "env.soil.compaction.viscosity", lo=0)
+    _num(cfg, "env.soil.compaction.max_sinkage", lo=0, hi=1, lo_open=True)
     if env.backend not in ("batched", "composer"):
         raise ConfigError(f"env.backend={env.backend!r}: allowed ['batched', 'composer']")
     if env.solver.integrator != "Euler":
@@ -295,6 +300,8 @@ def validate(cfg, config_name: str | None = None) -> None:
               "shank_mass", "foot_mass", "foot_radius", "foot_thickness"):
         _num(cfg, f"robot.leg.{k}", lo=0, lo_open=True)
     _num(cfg, "robot.leg.ankle_height", lo=rob.leg.foot_thickness)   # the pad below the tip
+    if rob.leg.foot_shape not in FOOT_SHAPES:
+        raise ConfigError(f"robot.leg.foot_shape={rob.leg.foot_shape!r}: allowed {list(FOOT_SHAPES)}")
     for k in ("stiffness", "damping"):
         _num(cfg, f"robot.leg.ankle.{k}", lo=0)
     _num(cfg, "robot.leg.ankle.range_deg", lo=0, hi=90, lo_open=True)

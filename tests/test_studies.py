@@ -189,6 +189,15 @@ def test_reward_alignment_smoke(tmp_path):
     assert set(r["table"]["peak_led"]["policies"]) == {"nominal", "impedance"}
 
 
+def test_settling_smoke(tmp_path):
+    from studies import settling
+
+    settling.main(["--limit", "2", "--steps", "15", "--out", str(tmp_path)])
+    rows = json.loads((tmp_path / "settling.json").read_text())["rows"]
+    assert [r["robot.leg.foot_shape"] for r in rows] == ["cylinder", "ellipsoid"]
+    assert all(len(r["touchdowns"]) == 4 and r["fz_peak_n"] > 0 for r in rows)
+
+
 def test_residual_size_smoke(tmp_path):
     from studies import residual_size
 

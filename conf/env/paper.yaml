@@ -19,6 +19,14 @@ soil:                        # regolith, from the paper's soil table (docs/formu
   stiffness_modulus: 2767.1979       # kPa/m, equivalent stiffness modulus
   damping_ratio: 0.601               # contact damping ratio (not in the paper)
   impedance: 0.95                    # MuJoCo solimp d (constant): contact is linear in depth
+  # Plastic compaction in series with that elastic contact (docs/formulation.md, "Regolith
+  # that compacts"): below the yield pressure the soil is the elastic contact above; above it
+  # the pad sinks against the yield plus a viscous resistance, and the sinkage stays.
+  compaction:                        # off in the identified model; the compacting regolith's
+    enabled: false                   # candidate: docs/studies/compacting_regolith.md
+    yield_pressure: 2.5              # kPa on the pad area: where the surface layer starts to compact
+    viscosity: 5.0                   # kPa s/m: the rate-dependent part of its resistance
+    max_sinkage: 0.1                 # m, the slide's stop (never reached in a landing)
 solver:
   # Elliptic cone: with the pyramidal one the contact's normal stiffness scales with friction
   # (4.5x the soil table's at a 30 deg friction angle, 1.0x at 45 deg); elliptic gives the

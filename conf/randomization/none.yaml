@@ -12,3 +12,4 @@ friction_angle:       {distribution: fixed, value: "${env.soil.internal_friction
 stiffness_modulus:    {distribution: fixed, value: "${env.soil.stiffness_modulus}"}
 initial_gap:          {distribution: fixed, value: 0.03}
 attitude_jitter:      {distribution: fixed, value: 0.0}
+jitter_axis:          {distribution: uniform, range: [-180.0, 180.0]}  # no effect at zero jitter; drawn, so the stream is the same

@@ -14,3 +14,4 @@ friction_angle:       {distribution: uniform, range: [30.0, 45.0]}     # deg (lu
 stiffness_modulus:    {distribution: uniform, range: [840.0, 2800.0]}  # kPa/m (soil table)
 initial_gap:          {distribution: uniform, range: [0.02, 0.06]}     # m, lowest foot above terrain
 attitude_jitter:      {distribution: uniform, range: [0.0, 2.0]}       # deg of tilt off the slope
+jitter_axis:          {distribution: uniform, range: [-180.0, 180.0]}  # deg, direction of its tilt axis (0: about x)

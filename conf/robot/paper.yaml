@@ -18,6 +18,7 @@ leg:
   # leg's reach of a 0.1 m sphere foot.
   foot_radius: 0.1986        # m; identified on TC1 (experiments/identify_tc1.py)
   foot_thickness: 0.03       # m
+  foot_shape: cylinder       # cylinder (flat sole, up to 4 rim contacts) | ellipsoid (one contact point)
   ankle_height: 0.1          # m, shank tip to sole along the pad's axis
   ankle:                     # passive pitch + roll ankle at the shank tip: the pad conforms to
     stiffness: 20.0          # the ground, and its moments are these (N m/rad, N m s/rad)

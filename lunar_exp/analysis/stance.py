@@ -23,9 +23,9 @@ def _episode(cfg, n_rocks, **over) -> E.Episode:
                      0.5 * sum(spec["range"])) for name, spec in r.items()}
     values.update(over)
     values["com_offset"] = np.zeros(2)
+    values["jitter_axis"] = 0.0
     values["protrusion_count"] = int(values["protrusion_count"])
-    return E.Episode(jitter_axis=0.0,
-                     rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (n_rocks, 1)), **values)
+    return E.Episode(rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (n_rocks, 1)), **values)
 
 
 def placed(cfg, **episode):
@@ -36,7 +36,7 @@ def placed(cfg, **episode):
     d = mujoco.MjData(m)
     rob = plain(cfg.robot)
     ep = _episode(cfg, len(c.index.rocks), **episode)
-    E.apply_episode(m, c.index, ep, rob, cfg.env.soil.damping_ratio, c.calibration)
+    E.apply_episode(m, c.index, ep, rob, cfg.env.soil, c.calibration)
     E.place_robot(m, d, c.index, ep, rob)
     return c, m, d, ep
 

@@ -20,6 +20,23 @@ def scenario_randomization(cfg):
     return OmegaConf.create({**envelope, **over})
 
 
+def flown_randomization(cfg):
+    """A hardware test condition as it was flown: the scenario's pins over the nominal episode
+    (conf/randomization/none: the nominal soil, inertia, gap and attitude of conf/env and
+    conf/robot), every target fixed. The hardware replicas (experiments/test_conditions.py,
+    the identification) run this; scenario_randomization instead draws the unpinned targets
+    from the envelope, for evaluating policies on many episodes of a condition."""
+    from lunar_exp.config import compose
+
+    # conf/randomization/none unresolved: its values point into env and robot, which are
+    # this run's (its overrides, e.g. a soil being fitted, included)
+    none = OmegaConf.to_container(compose(["randomization=none"]).randomization, resolve=False)
+    nominal = OmegaConf.to_container(OmegaConf.create(
+        {"env": cfg.env, "robot": cfg.robot, "randomization": none}).randomization, resolve=True)
+    over = OmegaConf.to_container(cfg.scenario.randomization, resolve=True) or {}
+    return OmegaConf.create({**nominal, **over})
+
+
 PERIODIC_STREAMS = ("tune", "eval")
 
 

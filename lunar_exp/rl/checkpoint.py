@@ -28,7 +28,7 @@ MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
 # The value a checkpoint from before a key existed was trained with (checkpoint.upgrade).
 LEGACY_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints",
                    "task.observation.extra": [], "algo.critic_inputs": "observation",
-                   "algo.matmul_dtype": "float32"}
+                   "algo.matmul_dtype": "float32", "robot.leg.foot_shape": "cylinder"}
 GAIN_RANGES = ("stiffness_factor", "damping_factor", "extension_range")   # task.action.gains
 
 
@@ -132,7 +132,10 @@ def load(path, cfg=None) -> dict:
     if ckpt["algorithm"] != ckpt["config"]["algo"]["name"]:
         raise CheckpointError(f"checkpoint {path}: algorithm {ckpt['algorithm']!r} does not match "
                               f"its config's algo.name")
-    if cfg is not None and ckpt["robot_signature"] != robot_signature(cfg):
+    # The robot it was trained on, from its (upgraded) config: a robot key added since, at
+    # the value it was trained with, leaves it the same robot.
+    trained_on = robot_signature(OmegaConf.create({"robot": ckpt["config"]["robot"]}))
+    if cfg is not None and trained_on != robot_signature(cfg):
         raise CheckpointError(f"checkpoint {path}: trained on another robot config "
                               "(robot.* differs); use the checkpoint's own config")
     if cfg is not None:

@@ -24,7 +24,9 @@ if TYPE_CHECKING:
 TARGETS = ("total_mass", "inertia_scale", "com_offset", "vertical_velocity",
            "horizontal_velocity", "horizontal_direction", "slope", "slope_azimuth",
            "protrusion_count", "friction_angle", "stiffness_modulus", "initial_gap",
-           "attitude_jitter")
+           "attitude_jitter", "jitter_axis")
+# Drawn after the boundary redraws, where it has always been in the stream.
+_DRAWN_LAST = ("jitter_axis",)
 DISTRIBUTIONS = ("uniform", "integer", "fixed")
 _SIZES = {"com_offset": 2}     # targets drawn as vectors (x and y); the others are scalars
 
@@ -100,12 +102,14 @@ def sample_episode(rand_cfg, env_cfg, rng: np.random.RandomState, boundary=None)
     (ADR's boundary sampling, OpenAI et al. 2019)."""
     v = {}
     for name in TARGETS:
-        v[name] = _draw(rand_cfg[name], rng, size=_SIZES.get(name))
+        if name not in _DRAWN_LAST:
+            v[name] = _draw(rand_cfg[name], rng, size=_SIZES.get(name))
     if boundary is not None and rng.uniform() < boundary["share"]:
         for name in boundary["targets"]:
             v[name] = _draw_edge(rand_cfg[name], boundary["width"], rng, size=_SIZES.get(name))
     v["protrusion_count"] = int(v["protrusion_count"])
-    v["jitter_axis"] = rng.uniform(-180.0, 180.0)
+    for name in _DRAWN_LAST:
+        v[name] = _draw(rand_cfg[name], rng)
     p = env_cfg.protrusions
     k = p.max_count
     # Always draw all max_count rocks so the random stream does not depend on the count.
@@ -135,9 +139,10 @@ def contact_solref(stiffness_n_per_m, damping_ratio: float, calibration: float) 
     return np.stack([-k, -2.0 * damping_ratio * np.sqrt(k)], -1)
 
 
-def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg,
-                  damping_ratio: float, calibration: float) -> None:
-    """Write the episode's mass, inertia, terrain pose, protrusions and soil into `model`."""
+def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg, soil_cfg,
+                  calibration: float) -> None:
+    """Write the episode's mass, inertia, terrain pose, protrusions and soil (conf/env soil:
+    its damping ratio and compaction) into `model`."""
     m_body = R.body_mass(robot_cfg, ep.total_mass)
     if m_body <= 0:
         raise ValueError(f"randomization.total_mass drew {ep.total_mass} kg, below the legs' mass")
@@ -155,7 +160,12 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
         model.geom_aabb[gid, 3:] = rock[3]
     model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle)
     k = soil_stiffness(ep.stiffness_modulus, robot_cfg.leg.foot_radius)
-    model.geom_solref[idx.terrain] = contact_solref(k, damping_ratio, calibration)
+    model.geom_solref[idx.terrain] = contact_solref(k, soil_cfg["damping_ratio"], calibration)
+    if len(idx.sinkage_dof):
+        c = soil_cfg["compaction"]
+        area = math.pi * robot_cfg.leg.foot_radius**2
+        model.dof_frictionloss[idx.sinkage_dof] = c["yield_pressure"] * 1e3 * area
+        model.dof_damping[idx.sinkage_dof] = c["viscosity"] * 1e3 * area
 
 
 def start_episode(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, calibration: float,
@@ -166,7 +176,7 @@ def start_episode(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, c
     initial state (after mj_forward). The stepper then hands data.sensordata to
     LandingLogic.reset."""
     ep = sample_episode(rand, env_cfg, rng, boundary)
-    apply_episode(model, idx, ep, robot_cfg, env_cfg.soil.damping_ratio, calibration)
+    apply_episode(model, idx, ep, robot_cfg, env_cfg.soil, calibration)
     place_robot(model, data, idx, ep, robot_cfg)
     return ep
 

@@ -65,6 +65,11 @@ class ModelIndex:
                                      not in (0, self.terrain_body)], dtype=int)
         # Knee motors act on the PFBM tendon (q_hip_pitch + q_knee); others on their joint.
         self.knee_slots = np.array([k for k, j in enumerate(N.JOINTS) if j.endswith("knee_pitch")])
+        # The regolith's sinkage slides under the pads: none where the soil does not compact.
+        sink = [mujoco.mj_name2id(model, g.mjOBJ_JOINT, prefix + N.sinkage_joint(leg))
+                for leg in N.LEGS]
+        self.sinkage_qpos = np.array([model.jnt_qposadr[j] for j in sink if j >= 0], dtype=int)
+        self.sinkage_dof = np.array([model.jnt_dofadr[j] for j in sink if j >= 0], dtype=int)
 
     @staticmethod
     def _robot_prefix(model) -> str:
@@ -123,7 +128,9 @@ def leg_geometry(model: mujoco.MjModel, index: ModelIndex, robot_cfg) -> LegGeom
 def build_arena(cfg) -> LunarTerrain:
     """The arena (conf/env) with the robot (conf/robot) attached by a free joint."""
     arena = LunarTerrain(cfg.env)
-    arena.add_free_entity(LunarQuadruped(cfg.robot))
+    c = cfg.env.soil.compaction
+    arena.add_free_entity(LunarQuadruped(cfg.robot, c.max_sinkage if c.enabled else None,
+                                         cfg.env.physics_timestep))
     return arena
 
 
@@ -174,7 +181,9 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 6.0,
                  slope=0.0, slope_azimuth=0.0, protrusion_count=0, friction_angle=45.0,
                  stiffness_modulus=1.0, initial_gap=0.005, attitude_jitter=0.0, jitter_axis=0.0,
                  rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (len(idx.rocks), 1)))
-    apply_episode(model, idx, ep, robot_cfg, damping_ratio=1.0, calibration=1.0)
+    # The elastic contact alone: a soil that never yields (the slides stay at zero).
+    rigid = {"damping_ratio": 1.0, "compaction": {"yield_pressure": 1e6, "viscosity": 0.0}}
+    apply_episode(model, idx, ep, robot_cfg, rigid, calibration=1.0)
     model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
     place_robot(model, data, idx, ep, robot_cfg)
     load, sinkage = stand(model, data, idx.feet, seconds)

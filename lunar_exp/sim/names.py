@@ -30,6 +30,15 @@ def foot_body(leg: str) -> str:
     return f"{leg}_foot"
 
 
+def pad_body(leg: str) -> str:
+    """The pad below the ankle, on the regolith's sinkage slide (when the soil compacts)."""
+    return f"{leg}_pad"
+
+
+def sinkage_joint(leg: str) -> str:
+    return f"{leg}_sinkage"
+
+
 def foot_geom(leg: str) -> str:
     return f"{leg}_foot_geom"
 

@@ -24,8 +24,10 @@ from dm_control import composer, mjcf
 from lunar_exp.sim import names as N
 from lunar_exp.sim.robot_params import body_mass, box_inertia
 
-def build_mjcf(cfg) -> mjcf.RootElement:
-    """cfg: the robot config group."""
+def build_mjcf(cfg, sinkage: float | None = None, timestep: float = 0.002) -> mjcf.RootElement:
+    """cfg: the robot config group; sinkage: the deepest the regolith compacts under a pad
+    (m, env.soil.compaction.max_sinkage), None for a soil that does not compact; timestep:
+    the physics timestep (s), which bounds how hard its yield can be."""
     leg = cfg.leg
     lx, ly, lz = cfg.body.size
     m_body = body_mass(cfg, cfg.total_mass)
@@ -88,11 +90,23 @@ def build_mjcf(cfg) -> mjcf.RootElement:
             foot.add("joint", name=f"{name}_ankle_{axis_name}", type="hinge", axis=axis,
                      range=np.deg2rad([-ankle.range_deg, ankle.range_deg]),
                      stiffness=ankle.stiffness, damping=ankle.damping)
-        foot.add("geom", name=N.foot_geom(name), type="cylinder", mass=leg.foot_mass,
-                 size=(leg.foot_radius, leg.foot_thickness / 2), pos=pad["centre"],
-                 quat=pad["quat"], rgba=(0.4, 0.4, 0.45, 1))
         foot.add("geom", name=f"{name}_ankle_geom", type="capsule", size=(0.02,), mass=0,
                  fromto=(0, 0, 0, *pad["top"]), contype=0, conaffinity=0)  # visual only
+        if sinkage is not None:
+            # The regolith's plastic compaction under the pad (docs/formulation.md, "Regolith
+            # that compacts"): a slide along the pad's axis, pushed up towards the ankle as the
+            # soil yields. Its yield force (frictionloss) and viscosity (damping) are the
+            # soil's, written per episode (sim.episode.apply_episode); no spring, so what the
+            # soil gives does not come back.
+            foot = foot.add("body", name=N.pad_body(name))
+            # Its dry friction as hard as the timestep allows (time constant two steps, critical
+            # damping, impedance near 1): MuJoCo's default lets a 0.6 kg pad creep under its
+            # own inertia at a small fraction of the yield force.
+            foot.add("joint", name=N.sinkage_joint(name), type="slide", axis=pad["up"],
+                     range=(0.0, sinkage), damping=0.0, frictionloss=0.0,
+                     solreffriction=(2 * timestep, 1.0), solimpfriction=(0.99, 0.99, 0.001))
+        foot.add("geom", name=N.foot_geom(name), type=leg.foot_shape, mass=leg.foot_mass,
+                 size=pad["size"], pos=pad["centre"], quat=pad["quat"], rgba=(0.4, 0.4, 0.45, 1))
         # Touch site: the pad plus the depth a foot sinks, so every pad contact lies inside.
         foot.add("site", name=N.foot_touch_site(name), type="cylinder", pos=pad["centre"],
                  quat=pad["quat"], size=(leg.foot_radius * 1.05, leg.foot_thickness / 2 + 0.05),
@@ -131,19 +145,24 @@ def foot_pad(cfg) -> dict:
     deg = cfg.nominal_posture_deg
     shank_pitch = math.radians(deg.hip_pitch + deg.knee_pitch)   # shank angle in the hip frame
     down = -np.array([math.sin(shank_pitch), 0.0, math.cos(shank_pitch)])  # -z_hip, shank frame
+    r, t = cfg.leg.foot_radius, cfg.leg.foot_thickness / 2
     sole = cfg.leg.ankle_height * down
     return {"sole": sole, "centre": sole - 0.5 * cfg.leg.foot_thickness * down,
             "top": sole - cfg.leg.foot_thickness * down,
             "quat": (math.cos(shank_pitch / 2), 0.0, math.sin(shank_pitch / 2), 0.0),
-            "x": (math.cos(shank_pitch), 0.0, -math.sin(shank_pitch)), "y": (0.0, 1.0, 0.0)}
+            "x": (math.cos(shank_pitch), 0.0, -math.sin(shank_pitch)), "y": (0.0, 1.0, 0.0),
+            "up": tuple(-down),
+            # A cylinder touches flat ground at up to four rim points, an ellipsoid (the
+            # pad's radius and half thickness) at one (docs/throughput.md: its cost).
+            "size": (r, t) if cfg.leg.foot_shape == "cylinder" else (r, r, t)}
 
 
 class LunarQuadruped(composer.Entity):
     """The robot entity; the arena attaches it with a free joint."""
 
-    def _build(self, robot_cfg):
+    def _build(self, robot_cfg, sinkage: float | None = None, timestep: float = 0.002):
         self._cfg = robot_cfg
-        self._mjcf_root = build_mjcf(robot_cfg)
+        self._mjcf_root = build_mjcf(robot_cfg, sinkage, timestep)
 
     @property
     def mjcf_model(self):

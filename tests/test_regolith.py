@@ -1,0 +1,73 @@
+"""The compacting regolith (env.soil.compaction): the pad sinks only above the yield pressure,
+what it gives stays, and the hardware conditions as flown pin every episode parameter."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from lunar_exp.analysis.stance import placed
+from lunar_exp.config import compose
+from lunar_exp.envs.factory import flown_randomization
+from lunar_exp.sim.episode import TARGETS
+
+# The candidate model the identification fits (experiments/identify_tc1.py MODEL), standing.
+FLAT = ["randomization=none", "env.slope=0", "env.protrusions.count=0",
+        "env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
+        "robot.leg.ankle.stiffness=200", "robot.leg.ankle.damping=20", "env.soil.impedance=0.6"]
+
+
+def _sinkage(yield_kpa: float, seconds: float = 3.0, total_mass: float = 250.0,
+             vertical_velocity: float = 0.0):
+    """Stand (or land) the robot on flat compacting soil -> (T, 4) sinkage per control step (m)
+    and the per-pad load at rest (N)."""
+    cfg = compose(FLAT + [f"env.soil.compaction.yield_pressure={yield_kpa}"])
+    c, m, d, _ = placed(cfg, total_mass=total_mass, inertia_scale=1.0,
+                        vertical_velocity=vertical_velocity, horizontal_velocity=0.0, slope=0.0,
+                        initial_gap=0.01, attitude_jitter=0.0, friction_angle=35.0,
+                        stiffness_modulus=1500.0, protrusion_count=0)
+    assert len(c.index.sinkage_qpos) == 4
+    out = []
+    for _ in range(int(seconds / cfg.env.control_timestep)):
+        for _ in range(c.substeps):
+            mujoco.mj_step(m, d)
+        out.append(d.qpos[c.index.sinkage_qpos].copy())
+    weight = total_mass * cfg.env.gravity / 4
+    return np.array(out), weight, math.pi * cfg.robot.leg.foot_radius ** 2
+
+
+def test_below_the_yield_pressure_the_pads_do_not_sink():
+    sink, weight, area = _sinkage(yield_kpa=10.0)
+    assert weight / area / 1e3 < 10.0 / 2          # the stance presses well below the yield
+    assert np.abs(sink).max() < 1e-4                # 0.1 mm: the elastic contact alone
+
+
+def test_above_it_they_sink_and_what_they_gave_stays():
+    sink, weight, area = _sinkage(yield_kpa=0.5, vertical_velocity=0.8)
+    assert weight / area / 1e3 > 0.5                # the stance alone presses above the yield
+    assert (sink[-1] > 1e-3).all()                  # millimetres of compaction under each pad
+    # plastic: the sinkage never comes back (no rebound), to the solver's slack
+    assert (np.diff(sink, axis=0) > -1e-5).all()
+
+
+def test_without_compaction_there_is_no_sinkage_slide():
+    cfg = compose(["randomization=none"])
+    c, *_ = placed(cfg, total_mass=250.0, vertical_velocity=0.0, slope=0.0, protrusion_count=0)
+    assert len(c.index.sinkage_qpos) == 0
+
+
+@pytest.mark.parametrize("scenario", ["tc1", "tc2", "tc3"])
+def test_the_conditions_as_flown_pin_every_target(scenario):
+    cfg = compose([f"scenario={scenario}", "randomization=none", "env.soil.stiffness_modulus=1000"])
+    r = flown_randomization(cfg)
+    assert set(r) == set(TARGETS)
+    unpinned = [k for k in TARGETS if r[k].distribution != "fixed"]
+    # tc3 lands level on its slope: no jitter, so its axis's draw has no effect
+    assert unpinned == (["jitter_axis"] if scenario == "tc3" else [])
+    assert scenario != "tc3" or r.attitude_jitter.value == 0.0
+    assert r.stiffness_modulus.value == 1000.0      # the run's own nominal soil
+    assert r.com_offset.value == -0.05              # the rig's CoM, rear and right
+    if scenario == "tc3":
+        assert r.slope_azimuth.value == 90.0 and r.horizontal_direction.value == 90.0
+    else:
+        assert r.jitter_axis.value == 0.0 and r.attitude_jitter.value > 0.5
