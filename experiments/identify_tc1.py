@@ -71,12 +71,16 @@ UNKNOWNS = {
     # (~0.7 kPa per pad at 200 kg) up to a dense regolith's 10 kPa
     "env.soil.compaction.yield_pressure": (0.3, 10.0, 2.0),
     "env.soil.compaction.viscosity": (0.0, 40.0, 5.0),                # kPa s/m
+    # the passive ankle's return stiffness (the paper's pad is passive): from one that lets the
+    # pad conform to any contact to one that holds it against its own rocking (the leg
+    # sensor reads what it transmits as MX, MY)
+    "robot.leg.ankle.stiffness": (20.0, 500.0, 200.0),
 }
 # The model identified, besides the unknowns: the compacting regolith's candidate (a yielding
 # soil under a one-contact pad on a stiffer ankle, docs/studies/compacting_regolith.md); empty
 # once conf/ carries it.
 MODEL = ["env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
-         "robot.leg.ankle.stiffness=200.0", "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6"]
+         "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6"]
 GEAR_BOUNDS = (30.0, 300.0)
 STEPS = 200                 # 4 s: the impact, its rebound, and whether the stance is at rest
 REST_FROM_S = 2.5           # the hardware's TC1 attitude at landing completion equals its
