@@ -40,6 +40,14 @@ eval:
                               # ones lunar_exp.evaluate scores | eval: those (results older than this key)
 checkpoint:
   every: 2                    # iterations between periodic checkpoints
+study:                        # the study a run belongs to (conf/ablation: +ablation=ARM sets both names)
+  name: null                  # its wandb group (null: the sweep dir's name, or "single")
+  arm: null                   # its wandb job_type and run name <arm>-s<seed> (null: the run's
+                              # overrides but the seed)
+  resume: false               # true (python -m experiments.ablation sets it): the run dir is
+                              # STUDY_DIR/<arm>-s<seed>/<attempt>; an earlier attempt that
+                              # finished makes this one train nothing, a killed one is continued
+                              # from its newest checkpoint (lunar_exp/study.py)
 wandb:
   mode: offline               # offline | online | disabled
   project: lunar_exp

@@ -74,11 +74,23 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
     value of each sweep on its own."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    from hydra.core.override_parser.types import Glob
+
+    from lunar_exp.config import CONF_DIR
+
+    def swept(o) -> list[str]:
+        if isinstance(o.value(), Glob):            # glob() of a group: over its option files
+            group = CONF_DIR / o.key_or_group
+            if not group.is_dir():
+                raise ValueError("not a group")
+            return o.value().filter(sorted(p.stem for p in group.glob("*.yaml")))
+        return list(o.sweep_string_iterator())
+
     parsed = OverridesParser.create().parse_overrides(overrides)
     try:
-        values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]
+        values = [[f"{o.get_key_element()}={v}" for v in swept(o)]
                   if o.is_sweep_override() else [o.input_line] for o in parsed]
-    except Exception:  # noqa: BLE001 - glob() and interval() sweeps expand only inside Hydra
+    except Exception:  # noqa: BLE001 - interval() sweeps, and glob() of a key, expand only inside Hydra
         return []
     base = [v[0] for v in values]
     jobs = [base]

@@ -112,3 +112,31 @@ def check_number(cfg, key: str, *, lo=None, hi=None, lo_open=False, hi_open=Fals
         ub = "" if hi is None else f"{hi}" + (")" if hi_open else "]")
         raise ConfigError(f"{key}={node}: allowed range {lb or '(-inf'}, {ub or 'inf)'}")
     return node
+
+
+# Groups of presets a command line adds (`+experiment=`, `+ablation=`): what one sets is the
+# group options it overrides and the keys it writes, read from its file.
+PRESET_GROUPS = ("experiment", "ablation")
+
+
+def preset_overrides(group: str, option: str) -> list[str]:
+    """The overrides a preset stands for, as command-line lines (`reward=no_peak`,
+    `task.action.base=nominal`): its defaults list's `override /group: option` entries and
+    every leaf it sets but the study's own names (study.*)."""
+    data = OmegaConf.to_container(OmegaConf.load(CONF_DIR / group / f"{option}.yaml"))
+    out = []
+    for entry in data.pop("defaults", []) or []:
+        if isinstance(entry, dict):
+            for k, v in entry.items():
+                if k.startswith("override /"):
+                    out.append(f"{k.removeprefix('override /')}={v}")
+    data.pop("study", None)
+
+    def leaves(node, path):
+        for k, v in node.items():
+            if isinstance(v, dict):
+                leaves(v, f"{path}{k}.")
+            else:
+                out.append(f"{path}{k}={str(v).lower() if isinstance(v, bool) else v}")
+    leaves(data, "")
+    return out

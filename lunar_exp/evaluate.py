@@ -105,7 +105,7 @@ def media(cfg, policy, desc: str, rand, out_dir: Path, first_episode: dict) -> s
 def evaluate(cfg, out_dir: Path) -> dict:
     import torch
 
-    from lunar_exp.envs.factory import make_env, scenario_randomization
+    from lunar_exp.envs.factory import episodes_hash, make_env, scenario_randomization
     from lunar_exp.rl.policies import evaluate_policy
     from lunar_exp.task.metrics import summarize
 
@@ -124,6 +124,7 @@ def evaluate(cfg, out_dir: Path) -> dict:
     summary = summarize(episodes)
     result = {"policy": desc, "scenario": cfg.scenario.name,
               "scenario_description": cfg.scenario.description, "seed": cfg.seed,
+              "episodes_hash": episodes_hash(own, rand, cfg.seed, cfg.episodes),
               "summary": summary, "episodes": episodes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,7 @@ def run(cfg: DictConfig, run_dir: Path, choices: dict | None = None, group: str 
 
 
 def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict:
+    from lunar_exp.config import PRESET_GROUPS, preset_overrides
     from lunar_exp.rl.logger import RunLogger
     from lunar_exp.rl.runner import train
 
@@ -48,7 +49,10 @@ def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict
     if overrides is not None:              # the command line's (programmatic runs have none)
         info["overrides"] = list(overrides)
     (run_dir / "run_info.json").write_text(jsonio.dumps(info, indent=2))
-    logger = RunLogger(cfg, run_dir, choices=choices, group=group, overrides=overrides)
+    presets = [o for g in PRESET_GROUPS if (choices or {}).get(g)
+               for o in [f"{g}={choices[g]}", *preset_overrides(g, choices[g])]]
+    logger = RunLogger(cfg, run_dir, choices=choices, group=group, overrides=overrides,
+                       tags=presets)
     try:
         summary = train(cfg, run_dir, logger, progress=progress)
         logger.summary(summary)
@@ -103,6 +107,8 @@ def _hydra_main(cfg: DictConfig) -> None:
     sweep = HydraConfig.get().mode.name == "MULTIRUN"
     try:
         validate(cfg)
+        if cfg.study.resume and not _continue_study(cfg, run_dir):
+            return
         choices, group, overrides = _sweep_group()
         run(cfg, run_dir, choices=choices, group=group, overrides=overrides)
     except ConfigError as e:
@@ -115,6 +121,29 @@ def _hydra_main(cfg: DictConfig) -> None:
               file=sys.stderr)
         if not sweep:
             sys.exit(3)
+
+
+def _continue_study(cfg, run_dir: Path) -> bool:
+    """A study's job (lunar_exp.study): False where its run has finished or is being trained
+    (nothing to do here: the dir Hydra made for it goes); a killed run's newest checkpoint
+    becomes cfg.resume."""
+    from omegaconf import open_dict
+
+    from lunar_exp import study
+
+    found = study.attempt(run_dir, cfg)
+    if found.state in ("finished", "running"):
+        print(f"{found.folder}: {found.state}"
+              + (f" ({found.final}); nothing to train" if found.final else
+                 " in another process; not started twice"))
+        _forget_empty_run_dir(run_dir)
+        return False
+    if found.resume is not None:
+        print(f"{found.folder}: continues from {found.resume}")
+        with open_dict(cfg):
+            cfg.resume = str(found.resume)
+        validate(cfg)                   # the checkpoint fits this config (resume=)
+    return True
 
 
 def _forget_empty_run_dir(run_dir: Path) -> None:

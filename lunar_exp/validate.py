@@ -436,5 +436,7 @@ def validate(cfg, config_name: str | None = None) -> None:
         _check_protrusion_draws(merged, max_rocks, "scenario.randomization")
     if cfg.get("resume"):
         check_checkpoint(cfg.resume, cfg, "resume")
+    from lunar_exp.study import check as check_study
+    check_study(cfg)
     if "wandb" in cfg and cfg.wandb.mode not in ("offline", "online", "disabled"):
         raise ConfigError(f"wandb.mode={cfg.wandb.mode!r}: allowed ['offline', 'online', 'disabled']")

@@ -53,6 +53,7 @@ def synthetic():
     sd[20:, layout.slices[N.s_foot_touch("fr")]] = 150.0
     sd[6, layout.slices[N.s_leg_force("rl")]] = [10.0, -300.0, 40.0]   # body on leg (MuJoCo)
     info = {"phase": np.array([0, 1, 2]), "compression": np.array([0.0, 0.05, 0.06]),
+            "roll": np.array([0.5, -3.0, 1.0]), "pitch": np.array([0.2, 1.0, -0.4]),
             "clearance": np.zeros(3), "v_n": np.zeros(3), "contact_count": np.zeros(3)}
     return Recording(layout=layout, sensordata=sd, info=info, dt=0.002, substeps=S,
                      body_mass=200.0, gravity=1.62, gear_ratio=100.0, contact_threshold=1.0)
@@ -88,6 +89,7 @@ def test_phase_stats_on_synthetic(synthetic):
     st = {s["phase"]: s for s in phase_stats(synthetic)}
     assert st["contact_preparation"]["duration_s"] == pytest.approx(0.02)
     assert st["energy_dissipation"]["compression_m"] == pytest.approx(0.05)
+    assert st["energy_dissipation"]["max_attitude_deg"] == 3.0              # |roll| in that step
     assert st["contact_preparation"]["touchdowns"] == 1 and st["stabilization"]["touchdowns"] == 1
 
 

@@ -42,6 +42,7 @@ def phase_stats(rec: Recording) -> list[dict]:
     comp = np.repeat(rec.info["compression"], rec.substeps)
     starts = [s for iv in contact_intervals(foot_forces(rec), rec.contact_threshold, rec.dt)
               for s, _ in iv]
+    attitude = np.maximum(np.abs(rec.info["roll"]), np.abs(rec.info["pitch"]))   # per control step
     out = []
     for k, name in enumerate(PHASES):
         idx = np.flatnonzero(ph == k)
@@ -55,6 +56,7 @@ def phase_stats(rec: Recording) -> list[dict]:
             "energy_dissipated_j": float(e[max(i0 - 1, 0)] - e[i1]),
             "peak_lin_acc": float(la[idx].max()), "peak_ang_acc": float(aa[idx].max()),
             "compression_m": float(comp[i1] - (comp[i0 - 1] if i0 else 0.0)),
+            "max_attitude_deg": float(attitude[rec.info["phase"] == k].max()),
             "touchdowns": int(sum(t0 <= s < t1 for s in starts)),
         })
     return out
@@ -62,14 +64,16 @@ def phase_stats(rec: Recording) -> list[dict]:
 
 def stats_markdown(stats: list[dict]) -> str:
     rows = ["| phase | start (s) | duration (s) | energy dissipated (J) | peak lin acc (m/s^2) | "
-            "peak ang acc (rad/s^2) | compression (m) | touchdowns |", "|---|---|---|---|---|---|---|---|"]
+            "peak ang acc (rad/s^2) | compression (m) | max roll or pitch (deg) | touchdowns |",
+            "|---" * 9 + "|"]
     for s in stats:
         if s["duration_s"] == 0:
-            rows.append(f"| {s['phase']} | - | 0 | - | - | - | - | - |")
+            rows.append(f"| {s['phase']} | - | 0 | - | - | - | - | - | - |")
             continue
         rows.append(f"| {s['phase']} | {s['start_s']:.3f} | {s['duration_s']:.3f} | "
                     f"{s['energy_dissipated_j']:.1f} | {s['peak_lin_acc']:.2f} | "
-                    f"{s['peak_ang_acc']:.2f} | {s['compression_m']:.3f} | {s['touchdowns']} |")
+                    f"{s['peak_ang_acc']:.2f} | {s['compression_m']:.3f} | "
+                    f"{s['max_attitude_deg']:.2f} | {s['touchdowns']} |")
     return "\n".join(rows) + "\n"
 
 

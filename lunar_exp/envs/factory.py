@@ -37,6 +37,30 @@ def flown_randomization(cfg):
     return OmegaConf.create({**nominal, **over})
 
 
+def episodes_hash(cfg, randomization, seed: int, count: int, purpose: str = "eval") -> str:
+    """sha256 (16 hex digits) of every parameter of the first `count` episodes of the streams
+    (seed, purpose, 0 .. count - 1) under `randomization`: the episodes an evaluation with that
+    seed scores (each env's first episode is the first draw of its stream). Two evaluations
+    with the same hash scored the same landings."""
+    import dataclasses
+    import hashlib
+    import json
+
+    import numpy as np
+
+    from lunar_exp.config import plain
+    from lunar_exp.seeding import stream
+    from lunar_exp.sim.episode import sample_episode
+
+    rand, env_cfg = plain(randomization), plain(cfg.env)
+    h = hashlib.sha256()
+    for i in range(count):
+        ep = dataclasses.asdict(sample_episode(rand, env_cfg, stream(seed, i, purpose)))
+        h.update(json.dumps({k: np.asarray(v).tolist() for k, v in ep.items()},
+                            sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
 PERIODIC_STREAMS = ("tune", "eval")
 
 

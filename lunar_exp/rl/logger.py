@@ -10,7 +10,8 @@ from lunar_exp import jsonio
 
 
 # Overrides that do not make a run a different condition (the same arm, another seed or box).
-NOT_A_CONDITION = ("seed=", "hydra.", "hydra/", "resume=", "wandb.", "threads=", "device=")
+NOT_A_CONDITION = ("seed=", "hydra.", "hydra/", "resume=", "wandb.", "threads=", "device=",
+                   "study.")
 JOB_TYPE_MAX = 64                 # wandb's limit
 
 
@@ -22,11 +23,13 @@ def condition(overrides) -> str:
 
 
 class RunLogger:
-    """overrides: the run's command-line overrides (a sweep job's): wandb's job_type is their
-    condition, the run name `<condition>-s<seed>`, and each override and the seed a tag."""
+    """overrides: the run's command-line overrides (a sweep job's). In wandb the run's group is
+    its study (study.name; else the sweep's), its job_type the arm (study.arm; else the
+    overrides' condition), its name `<arm>-s<seed>`; its tags every group choice, every
+    override but bookkeeping ones, `tags` (what the run's presets set) and the seed."""
 
     def __init__(self, cfg, run_dir: Path, choices: dict | None = None, group: str | None = None,
-                 overrides=None):
+                 overrides=None, tags=()):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.metrics_path = self.run_dir / "metrics.jsonl"
@@ -40,14 +43,18 @@ class RunLogger:
             import wandb
 
             choices = choices or {}
-            arm = condition(overrides or [])
-            tags = [f"{k}={v}" for k, v in sorted(choices.items()) if not k.startswith("hydra")]
-            tags += [o for o in map(str, overrides or []) if not o.startswith("hydra")]
+            study = cfg.get("study") or {}
+            arm = study.get("arm") or condition(overrides or [])
+            tags = [*(f"{k}={v}" for k, v in sorted(choices.items()) if not k.startswith("hydra")),
+                    *map(str, tags)]
+            tags += [o for o in map(str, overrides or [])
+                     if not o.lstrip("+~").startswith(NOT_A_CONDITION)]
             tags += [f"seed={cfg.seed}", *w.tags]
             self._wandb = wandb.init(
                 project=w.project, entity=w.entity, mode=w.mode, dir=str(self.run_dir),
-                group=w.group or group or "single", name=f"{arm}-s{cfg.seed}",
-                job_type=arm[:JOB_TYPE_MAX], tags=sorted(set(t[:64] for t in tags)),
+                group=w.group or study.get("name") or group or "single",
+                name=f"{arm}-s{cfg.seed}", job_type=arm[:JOB_TYPE_MAX],
+                tags=sorted(set(t[:64] for t in tags)),
                 config=OmegaConf.to_container(cfg, resolve=True), reinit="finish_previous")
 
     def log(self, row: dict, step: int, videos: dict | None = None):

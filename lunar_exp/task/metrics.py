@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lunar_exp.task.landing import PHASES
 from lunar_exp.task.terminations import CAUSES
 
 # Running statistics over the steps of an episode: name -> (diagnostic, reduction, start).
@@ -20,8 +21,13 @@ _RUNNING = {
 }
 # Taken from the episode's last step (the task's diagnostics already hold episode extremes).
 _FINAL = ("peak_lin_acc", "peak_ang_acc", "min_clearance", "compression")
+# Per phase of the landing (paper 3.1, 7.2; the labels are monotone), as
+# `phase/<phase>/<metric>`: its control steps, the largest step peaks within it (the substep
+# maxima of the impact measure), the compression gained within it (m) and the largest |roll|
+# or |pitch| within it (deg). A phase an episode never reached has 0 steps and 0 for the rest.
+PHASE_METRICS = ("steps", "peak_lin_acc", "peak_ang_acc", "compression", "max_attitude")
 # The diagnostics an accumulator reads.
-READS = ("step_lin_acc", "step_ang_acc", "cause", "success", *_FINAL,
+READS = ("step_lin_acc", "step_ang_acc", "cause", "success", "phase", *_FINAL,
          *(key for key, _, _ in _RUNNING.values()))
 
 # (episode metric, label, format): the reported table, in order.
@@ -54,9 +60,13 @@ class EpisodeMetrics:
         self.sum_ang = np.zeros(num_envs)
         self.terms = {k: np.zeros(num_envs) for k in self.term_names}
         self.run = {k: np.full(num_envs, start) for k, (_, _, start) in _RUNNING.items()}
+        # per phase: steps, peak lin, peak ang, the compression at its last step, max attitude
+        self.phases = {k: np.zeros((num_envs, len(PHASES))) for k in
+                       ("steps", "peak_lin_acc", "peak_ang_acc", "compression_at_end", "max_attitude")}
 
     def _clear(self, rows):
-        for v in (self.ret, self.length, self.sum_lin, self.sum_ang, *self.terms.values()):
+        for v in (self.ret, self.length, self.sum_lin, self.sum_ang, *self.terms.values(),
+                  *self.phases.values()):
             v[rows] = 0
         for k, (_, _, start) in _RUNNING.items():
             self.run[k][rows] = start
@@ -75,6 +85,7 @@ class EpisodeMetrics:
                 self.terms[k] += terms[k][:, t]
             for name, (key, op, _) in _RUNNING.items():
                 self.run[name] = op(self.run[name], diag[key][:, t])
+            self._phase_step(diag, t)
             for i in np.flatnonzero(done[:, t]):
                 ep = {"return": float(self.ret[i]), "length": int(self.length[i]),
                       "success": bool(diag["success"][i, t]),
@@ -84,9 +95,34 @@ class EpisodeMetrics:
                 ep.update({k: float(diag[k][i, t]) for k in _FINAL})
                 ep.update({k: float(v[i]) for k, v in self.run.items()})
                 ep.update({f"terms/{k}": float(v[i]) for k, v in self.terms.items()})
+                ep.update(self._phase_record(i))
                 finished.append((int(i), ep))
             self._clear(done[:, t])
         return finished
+
+    def _phase_step(self, diag: dict, t: int):
+        rows, k = np.arange(self.N), diag["phase"][:, t].astype(np.int64)
+        p = self.phases
+        p["steps"][rows, k] += 1
+        for name in ("peak_lin_acc", "peak_ang_acc"):
+            p[name][rows, k] = np.maximum(p[name][rows, k], diag[name.replace("peak", "step")][:, t])
+        p["compression_at_end"][rows, k] = diag["compression"][:, t]
+        attitude = np.maximum(np.abs(diag["roll"][:, t]), np.abs(diag["pitch"][:, t]))
+        p["max_attitude"][rows, k] = np.maximum(p["max_attitude"][rows, k], attitude)
+
+    def _phase_record(self, i: int) -> dict:
+        p, out, before = self.phases, {}, 0.0
+        for k, name in enumerate(PHASES):
+            reached = p["steps"][i, k] > 0
+            out[f"phase/{name}/steps"] = int(p["steps"][i, k])
+            for m in ("peak_lin_acc", "peak_ang_acc", "max_attitude"):
+                out[f"phase/{name}/{m}"] = float(p[m][i, k])
+            # the compression gained since the step before the phase began
+            out[f"phase/{name}/compression"] = float(p["compression_at_end"][i, k] - before) \
+                if reached else 0.0
+            if reached:
+                before = float(p["compression_at_end"][i, k])
+        return out
 
 
 # The target a learned policy is held to: its median episode peak this far below a baseline's.
