@@ -1,0 +1,726 @@
+"""The paper's ablation study: every arm of conf/ablation/ over seeds at the default budget,
+scored like with like, in one report and one wandb group (method: docs/ablation.md).
+
+1. Trains the study as one Hydra multirun of `python -m lunar_exp.train -m +ablation=ARMS
+   seed=SEEDS` (--launcher joblib: --jobs at a time here; submitit_slurm or lunar_slurm on a
+   cluster) into RUNS/<arm>-s<seed>/<attempt> with study.resume=true: run again, a killed
+   study continues (finished runs train nothing, killed ones resume from their newest
+   checkpoint; lunar_exp/study.py). While it trains, OUT/state.json says where every run is.
+2. Scores every finished run's best.pt (chosen on its validation episodes) and both baselines
+   (the nominal posture, the classical controller) on the same test episodes of the test
+   stream (evaluation seed 0): --episodes, by default 256 of the envelope and 64 of each of
+   tc1-tc3, under the default reward and task; each evaluation is kept in RUNS/evals/ and
+   records a hash of its drawn episodes, and the report refuses to compare unequal ones.
+3. Writes OUT/report.{json,md} (with provenance), learning_curves.png, phases.png: per arm
+   success, median and 95th-percentile episode peaks, the shares under the limits and the
+   return (mean +- std over seeds), each arm's paired difference to `full` per metric with a
+   bootstrap interval and a verdict, and the phase analysis; then logs its tables and figures
+   to one summary run in the study's wandb group.
+
+Run: python -m experiments.ablation [--arms A,B,...] [--seeds 0,1,2] [--launcher joblib]
+     [--jobs 2] [--episodes random=256,tc1=64,tc2=64,tc3=64] [--name ablation] [--runs DIR]
+     [--out DIR] [--bootstrap 2000] [--no-train] [train overrides ...]
+Run again on a finished study it trains nothing and rewrites the same report. The README's
+table comes from OUT/report.json: python -m lunar_exp.results --readme.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from experiments.common import RESULTS, ROOT, executor, this_checkout
+
+ARMS_DIR = ROOT / "conf" / "ablation"
+REFERENCE = "full"
+BASELINES = ("nominal", "impedance")
+SCENARIOS = {"random": 256, "tc1": 64, "tc2": 64, "tc3": 64}
+LAUNCHERS = ("joblib", "basic", "submitit_local", "submitit_slurm")   # and conf/hydra/launcher/
+EVAL_SEED = 0
+# Keys the study sets itself: a run's arm, seed, resume point and place.
+OWNED = ("seed", "study.", "resume", "ablation", "hydra.sweep.", "hydra/launcher",
+         "hydra.launcher.n_jobs")
+POLL_S = 10.0
+# (key, label, per-episode value, statistic, higher is better, format); the limits: conf/task.
+METRICS = (
+    ("success", "success", "success", "mean", True, "{:.2f}"),
+    ("median_peak_lin", "median peak lin (m/s^2)", "peak_lin_acc", "median", False, "{:.2f}"),
+    ("p95_peak_lin", "p95 peak lin (m/s^2)", "peak_lin_acc", "p95", False, "{:.2f}"),
+    ("median_peak_ang", "median peak ang (rad/s^2)", "peak_ang_acc", "median", False, "{:.2f}"),
+    ("p95_peak_ang", "p95 peak ang (rad/s^2)", "peak_ang_acc", "p95", False, "{:.2f}"),
+    ("lin_within", "peak lin <= {lin}", "lin_within", "mean", True, "{:.2f}"),
+    ("ang_within", "peak ang <= {ang}", "ang_within", "mean", True, "{:.2f}"),
+    ("return", "return", "return", "mean", True, "{:.1f}"),
+)
+PHASE_COLUMNS = (("duration_s", "duration (s)", "{:.3f}"), ("peak_lin_acc", "peak lin (m/s^2)", "{:.2f}"),
+                 ("peak_ang_acc", "peak ang (rad/s^2)", "{:.2f}"),
+                 ("compression", "compression (m)", "{:.3f}"),
+                 ("max_attitude", "max roll or pitch (deg)", "{:.2f}"))
+
+
+def refuse(message: str):
+    print(f"ablation: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):              # one line, exit 2, as every refusal
+        refuse(message)
+
+
+def all_arms() -> list[str]:
+    return sorted(p.stem for p in ARMS_DIR.glob("*.yaml"))
+
+
+def _ints(text: str, what: str) -> list[int]:
+    try:
+        out = [int(s) for s in text.split(",")]
+    except ValueError:
+        refuse(f"{what} {text}: comma-separated integers")
+    if len(set(out)) != len(out):
+        refuse(f"{what} {text}: a value twice")
+    return out
+
+
+def _episodes(text: str) -> dict:
+    out = {}
+    for part in text.split(","):
+        name, _, n = part.partition("=")
+        if name not in SCENARIOS or not n.isdigit() or not 1 <= int(n) <= 4096:
+            refuse(f"--episodes {part}: SCENARIO=N with SCENARIO one of {list(SCENARIOS)} "
+                   "and N in [1, 4096]")
+        out[name] = int(n)
+    return out
+
+
+def parse(argv):
+    p = _Parser(prog="python -m experiments.ablation", description=__doc__.splitlines()[0])
+    p.add_argument("--arms", default="all", help="comma-separated arms of conf/ablation/ "
+                   "(full among them) or all (default)")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--launcher", default="joblib",
+                   help="hydra/launcher: joblib (here), submitit_slurm or lunar_slurm (a cluster)")
+    p.add_argument("--jobs", type=int, default=2, help="joblib: runs at a time (one thread each)")
+    p.add_argument("--episodes", default=",".join(f"{k}={v}" for k, v in SCENARIOS.items()),
+                   help="test episodes per scenario (default: %(default)s)")
+    p.add_argument("--name", default="ablation", help="the study: its wandb group, RUNS, OUT")
+    p.add_argument("--runs", type=Path, help="the study's run dirs (default: runs/NAME)")
+    p.add_argument("--out", type=Path, help="its results (default: experiments/results/NAME)")
+    p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates")
+    p.add_argument("--no-train", action="store_true", help="score and report the finished runs")
+    p.add_argument("overrides", nargs="*", help="train overrides for every run (e.g. "
+                   "+experiment=smoke); keys the study sets itself are refused")
+    args = p.parse_args(argv)
+    from lunar_exp.study import NAME
+
+    if not NAME.match(args.name):
+        refuse(f"--name {args.name}: letters, digits, '_', '.' or '-'")
+    known = all_arms()
+    args.arms = known if args.arms == "all" else args.arms.split(",")
+    for a in args.arms:
+        if a not in known:
+            refuse(f"--arms {a}: no conf/ablation/{a}.yaml; known: {known}")
+    if len(set(args.arms)) != len(args.arms):
+        refuse(f"--arms {','.join(args.arms)}: an arm twice")
+    if REFERENCE not in args.arms:
+        refuse(f"--arms {','.join(args.arms)}: needs {REFERENCE}, the arm every other is "
+               "compared with")
+    args.seeds = _ints(args.seeds, "--seeds")
+    args.episodes = {**SCENARIOS, **_episodes(args.episodes)}
+    if args.jobs < 1:
+        refuse(f"--jobs {args.jobs}: at least 1")
+    if args.bootstrap < 100:
+        refuse(f"--bootstrap {args.bootstrap}: at least 100")
+    if args.launcher not in LAUNCHERS and not (ROOT / "conf" / "hydra" / "launcher" /
+                                               f"{args.launcher}.yaml").is_file():
+        refuse(f"--launcher {args.launcher}: one of {list(LAUNCHERS)} or conf/hydra/launcher/")
+    for o in args.overrides:
+        key = o.split("=")[0].lstrip("+~")
+        if key.startswith(OWNED) or key in ("-m", "--multirun"):
+            refuse(f"{o}: the study sets {key} itself (--seeds, --arms, --launcher, --jobs, "
+                   "--runs)")
+    args.runs = (args.runs or ROOT / "runs" / args.name).resolve()
+    args.out = args.out or RESULTS / args.name
+    return args
+
+
+# ------------------------------------------------------------------ what the study is
+
+def identity(args) -> dict:
+    """What makes two invocations the same study (a study's results are never mixed with
+    another's)."""
+    return {"name": args.name, "arms": list(args.arms), "seeds": list(args.seeds),
+            "episodes": dict(args.episodes), "overrides": list(args.overrides),
+            "runs": _shown(args.runs)}
+
+
+def _shown(p: Path) -> str:
+    p = Path(p).resolve()
+    try:
+        return p.relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(p)
+
+
+def check_out(args) -> None:
+    """--out holds this study's results or none: never another's."""
+    out = Path(args.out)
+    state = out / "state.json"
+    if state.is_file():
+        try:
+            mine = json.loads(state.read_text()).get("study")
+        except ValueError:
+            refuse(f"--out {out}: {state} is unreadable; move it away")
+        if mine != identity(args):
+            diff = sorted(k for k in identity(args) if (mine or {}).get(k) != identity(args)[k])
+            refuse(f"--out {out}: holds another study's results ({', '.join(diff)} differ); "
+                   "choose another --out or --name")
+    elif any((out / f).exists() for f in ("report.json", "report.md")):
+        refuse(f"--out {out}: holds a report that is not this study's; choose another --out")
+
+
+def train_config(args, arm: str, seed: int):
+    from lunar_exp.config import compose
+
+    return compose([f"+ablation={arm}", f"seed={seed}", f"study.name={args.name}",
+                    *args.overrides])
+
+
+def check_configs(args) -> None:
+    """Every run's config and every evaluation's config compose and validate (one line, exit
+    2), before anything trains; the arm names itself and the test episodes keep the robot."""
+    from lunar_exp.rl.checkpoint import meaning_overrides, robot_signature
+    from lunar_exp.validate import ConfigError, validate
+
+    for arm in args.arms:
+        try:
+            cfg = train_config(args, arm, args.seeds[0])
+            validate(cfg)
+        except ConfigError as e:
+            refuse(f"+ablation={arm}: {e}")
+        except Exception as e:  # noqa: BLE001 - a composition error is the user's input
+            refuse(f"+ablation={arm}: {str(e).strip().splitlines()[0]}")
+        if cfg.study.arm != arm:
+            refuse(f"conf/ablation/{arm}.yaml: sets study.arm={cfg.study.arm}; an arm names "
+                   "itself")
+        from omegaconf import OmegaConf
+
+        meaning = meaning_overrides(OmegaConf.to_container(cfg, resolve=True))
+        ev, _ = eval_config(meaning, "random", 1, checkpoint=None)
+        if robot_signature(ev) != robot_signature(cfg):
+            refuse(f"{' '.join(args.overrides)}: changes the robot; the test episodes are "
+                   "scored on the default robot (conf/robot)")
+
+
+# ------------------------------------------------------------------ training
+
+def run_folder(args, arm: str, seed: int) -> Path:
+    from lunar_exp.study import run_name
+
+    return args.runs / run_name(arm, seed)
+
+
+def runs_of(args) -> dict:
+    """run name -> lunar_exp.study.Run, in arm then seed order."""
+    from lunar_exp.study import inspect
+
+    return {f.name: inspect(f) for f in (run_folder(args, a, s) for a in args.arms
+                                          for s in args.seeds)}
+
+
+def train_command(args) -> list[str]:
+    from lunar_exp.study import SUBDIR
+
+    cmd = [sys.executable, "-m", "lunar_exp.train", "-m", f"+ablation={','.join(args.arms)}",
+           f"seed={','.join(map(str, args.seeds))}", f"hydra/launcher={args.launcher}"]
+    if args.launcher == "joblib":
+        cmd += [f"hydra.launcher.n_jobs={args.jobs}"] + (["threads=1"] if args.jobs > 1 else [])
+    return cmd + [f"study.name={args.name}", "study.resume=true",
+                  f"hydra.sweep.dir={args.runs}", f"hydra.sweep.subdir='{SUBDIR}'",
+                  *args.overrides]
+
+
+def train(args, write_state) -> None:
+    """The multirun, unless every run has finished; the state is rewritten as runs finish. A
+    stop (Ctrl-C, SIGTERM) reaches every job, which checkpoints: the next call continues."""
+    runs = runs_of(args)
+    todo = [n for n, r in runs.items() if r.state != "finished"]
+    if not todo:
+        print(f"ablation: all {len(runs)} runs finished; nothing to train")
+        return
+    cmd = train_command(args)
+    print(f"ablation: {len(todo)} of {len(runs)} runs to train or continue: "
+          f"{' '.join(cmd[1:])}", flush=True)
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True)
+
+    def forward(signum, frame):               # the jobs run in their own session
+        try:
+            import os
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    old = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        seen = None
+        while proc.poll() is None:
+            time.sleep(POLL_S)
+            now = {n: r.state for n, r in runs_of(args).items()}
+            if now != seen:
+                write_state()
+                seen = now
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    write_state()
+    if proc.returncode:
+        print(f"ablation: the multirun exited with {proc.returncode}; run the same command "
+              "again to continue", file=sys.stderr)
+        sys.exit(1)
+
+
+# ------------------------------------------------------------------ scoring
+
+def eval_config(meaning: list[str], scenario: str, episodes: int, checkpoint: Path | None,
+                policy: str = "checkpoint"):
+    """The evaluate config of one scoring: the default task and reward, the checkpoint's
+    meaning (action mapping, observation; rl.checkpoint), the test stream's first episodes."""
+    from lunar_exp.config import compose
+
+    over = [f"policy={policy}", *([f"checkpoint={checkpoint}"] if checkpoint else []), *meaning,
+            f"scenario={scenario}", f"episodes={episodes}", f"seed={EVAL_SEED}", "media=false"]
+    return compose(over, config_name="evaluate"), over
+
+
+def _evaluate(overrides: list[str], out: str) -> None:
+    import contextlib
+    import io
+
+    from lunar_exp.config import compose
+    from lunar_exp.evaluate import evaluate
+
+    with contextlib.redirect_stdout(io.StringIO()):      # its tables: in eval.md
+        evaluate(compose([*overrides, "threads=1"], config_name="evaluate"), Path(out))
+
+
+def scorings(args, runs: dict) -> dict:
+    """(policy, scenario) -> (evaluate overrides, cache dir) of every scoring: the finished
+    runs' best.pt and the baselines. A cache dir is named by the evaluation's config and the
+    checkpoint's bytes: another checkpoint or setting is another dir, never a stale result."""
+    from lunar_exp.results import config_hash
+    from lunar_exp.rl import checkpoint as ckpt_io
+
+    todo = {}
+    for name, run in runs.items():
+        best = run.best() if run.state == "finished" else None
+        if best is None:
+            continue
+        meaning = ckpt_io.meaning_overrides(ckpt_io.load(best)["config"])
+        digest = hashlib.sha256(best.read_bytes()).hexdigest()[:16]
+        for sc, n in args.episodes.items():
+            cfg, over = eval_config(meaning, sc, n, best)
+            todo[name, sc] = (over, args.runs / "evals" / f"{name}_{sc}_{config_hash(cfg)}_{digest}")
+    for b in BASELINES:
+        for sc, n in args.episodes.items():
+            cfg, over = eval_config([], sc, n, None, policy=b)
+            todo[b, sc] = (over, args.runs / "evals" / f"{b}_{sc}_{config_hash(cfg)}")
+    return todo
+
+
+def score(args, runs: dict) -> dict:
+    """(policy, scenario) -> eval.json, each evaluated once (--jobs processes at a time)."""
+    todo = scorings(args, runs)
+    missing = [(over, d) for over, d in todo.values() if not (d / "eval.json").is_file()]
+    if missing:
+        print(f"ablation: {len(missing)} evaluations to run", flush=True)
+    with executor(args.jobs) as pool:
+        for f in [pool.submit(_evaluate, over, str(d)) for over, d in missing]:
+            f.result()
+    return {k: json.loads((d / "eval.json").read_text()) for k, (_, d) in todo.items()}
+
+
+def episode_values(episodes: list[dict], limits) -> dict:
+    """Per-episode values the metrics read (METRICS), each an array over the episodes."""
+    lin = np.array([e["peak_lin_acc"] for e in episodes])
+    ang = np.array([e["peak_ang_acc"] for e in episodes])
+    return {"success": np.array([float(e["success"]) for e in episodes]),
+            "peak_lin_acc": lin, "peak_ang_acc": ang,
+            "lin_within": (lin <= limits.lin_acc.limit).astype(float),
+            "ang_within": (ang <= limits.ang_acc.limit).astype(float),
+            "return": np.array([e["return"] for e in episodes])}
+
+
+def scores(ev: dict, limits) -> dict:
+    """One evaluation's metrics (METRICS) and its test-episode hash."""
+    from lunar_exp.analysis.paired import statistic
+
+    v = episode_values(ev["episodes"], limits)
+    out = {key: float(statistic(stat, v[value])) for key, _, value, stat, _, _ in METRICS}
+    return {**out, "episodes": len(ev["episodes"]), "episodes_hash": ev["episodes_hash"]}
+
+
+# ------------------------------------------------------------------ the state
+
+def state(args, runs: dict, evals: dict | None = None, limits=None) -> dict:
+    """Where the study stands: every run's state, attempts, frames, training wall time,
+    the checkpoint scored and, once scored, its scores; the baselines' scores."""
+    out = {"question": f"The ablation study {args.name}: where each run stands, its training "
+                       "wall time and its scores", "study": identity(args), "runs": {},
+           "baselines": {}}
+    for name, run in runs.items():
+        rows = run.rows()
+        best = run.best() if run.state == "finished" else None
+        r = {"state": run.state, "attempts": len(run.attempts),
+             "frames": rows[-1].get("frames") if rows else 0,
+             "wall_time_s": round(run.wall_time_s(), 1),
+             "checkpoint": _shown(best) if best else None}
+        if evals and best is not None:
+            r["scores"] = {sc: scores(evals[name, sc], limits) for sc in args.episodes}
+        out["runs"][name] = r
+    if evals:
+        out["baselines"] = {b: {sc: scores(evals[b, sc], limits) for sc in args.episodes}
+                            for b in BASELINES}
+    return out
+
+
+def write_state(args, data: dict, command: str) -> None:
+    from experiments.common import write_json_result
+
+    write_json_result(Path(args.out) / "state.json", data, command=command)
+
+
+# ------------------------------------------------------------------ the report
+
+def _mean_std(values) -> dict:
+    v = np.asarray(values, float)
+    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+            "n": int(len(v))}
+
+
+def _cell(d: dict, fmt: str) -> str:
+    return fmt.format(d["mean"]) if d["n"] == 1 else \
+        f"{fmt.format(d['mean'])} ± {fmt.format(d['std'])}"
+
+
+def check_hashes(args, evals: dict, arms: dict) -> dict:
+    """scenario -> the one hash of its test episodes; refuses (exit 2) where a policy scored
+    other episodes."""
+    out = {}
+    for sc in args.episodes:
+        seen = {}
+        for (name, s), ev in evals.items():
+            if s == sc:
+                seen.setdefault(ev["episodes_hash"], []).append(name)
+        if len(seen) != 1:
+            refuse(f"scenario {sc}: the policies scored different test episodes "
+                   + "; ".join(f"{h}: {', '.join(sorted(n))}" for h, n in seen.items())
+                   + "; not compared")
+        out[sc] = next(iter(seen))
+    return out
+
+
+def per_arm(args, arms: dict, evals: dict, limits) -> dict:
+    """arm -> scenario -> metric -> mean, std, n over its seeds and each seed's value."""
+    out = {}
+    for arm, names in arms.items():
+        out[arm] = {}
+        for sc in args.episodes:
+            per_seed = {n: scores(evals[n, sc], limits) for n in names}
+            out[arm][sc] = {key: {**_mean_std([v[key] for v in per_seed.values()]),
+                                  "per_seed": {n: v[key] for n, v in per_seed.items()}}
+                            for key, *_ in METRICS}
+    return out
+
+
+def paired(args, arms: dict, evals: dict, limits) -> dict:
+    """arm -> scenario -> metric -> difference to full, its interval and verdict."""
+    from lunar_exp.analysis.paired import paired_bootstrap, verdict
+
+    def matrix(names, sc, value):
+        return np.stack([episode_values(evals[n, sc]["episodes"], limits)[value] for n in names])
+
+    out = {}
+    for arm, names in arms.items():
+        if arm == REFERENCE:
+            continue
+        out[arm] = {}
+        for k, sc in enumerate(args.episodes):
+            out[arm][sc] = {}
+            for j, (key, _, value, stat, higher, _) in enumerate(METRICS):
+                d = paired_bootstrap(matrix(names, sc, value), matrix(arms[REFERENCE], sc, value),
+                                     stat, args.bootstrap, seed=1000 * k + j)
+                out[arm][sc][key] = {**d, "verdict": verdict(d["low"], d["high"], higher)}
+    return out
+
+
+def phases(args, groups: dict, evals: dict, control_dt: float) -> dict:
+    """policy -> scenario -> phase -> share of episodes reaching it and, over those, the mean
+    of each PHASE_COLUMNS entry: mean +- std over the policy's seeds."""
+    from lunar_exp.task.landing import PHASES
+
+    out = {}
+    for policy, names in groups.items():
+        out[policy] = {}
+        for sc in args.episodes:
+            out[policy][sc] = {}
+            for ph in PHASES:
+                per = {"reached": []} | {c: [] for c, _, _ in PHASE_COLUMNS}
+                for n in names:
+                    eps = evals[n, sc]["episodes"]
+                    steps = np.array([e[f"phase/{ph}/steps"] for e in eps])
+                    reached = steps > 0
+                    per["reached"].append(reached.mean())
+                    if not reached.any():
+                        continue
+                    per["duration_s"].append(steps[reached].mean() * control_dt)
+                    for c, _, _ in PHASE_COLUMNS[1:]:
+                        per[c].append(np.mean([e[f"phase/{ph}/{c}"] for e, r in zip(eps, reached) if r]))
+                out[policy][sc][ph] = {c: _mean_std(v) for c, v in per.items() if v}
+    return out
+
+
+def _label(key: str, label: str, limits) -> str:
+    return label.format(lin=limits.lin_acc.limit, ang=limits.ang_acc.limit)
+
+
+def _series(rows, x: str, y: str):
+    pts = [(r[x], r[y]) for r in rows if r.get(y) is not None and r.get(x) is not None]
+    return np.array(pts, float).reshape(-1, 2)
+
+
+def curves_figure(args, arms: dict, runs: dict, png: Path) -> None:
+    """Periodic evaluation (validation episodes) of every arm against frames and training
+    wall time: the mean over seeds, a band of +- one std (seeds on a common grid)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ys = (("eval/return", "periodic eval return"), ("eval/success_rate", "success rate"),
+          ("eval/peak_lin_acc", "mean episode-peak lin acc (m/s^2)"))
+    xs = (("frames", "frames", 1.0), ("study_wall_s", "training wall time (min)", 60.0))
+    fig, axes = plt.subplots(len(xs), len(ys), figsize=(5 * len(ys), 3.6 * len(xs)), squeeze=False)
+    for i, (xk, xl, unit) in enumerate(xs):
+        for j, (yk, yl) in enumerate(ys):
+            ax = axes[i][j]
+            for c, (arm, names) in enumerate(arms.items()):
+                series = [_series(runs[n].rows(), xk, yk) for n in names]
+                series = [s for s in series if len(s)]
+                if not series:
+                    continue
+                hi = min(s[-1, 0] for s in series)
+                lo = max(s[0, 0] for s in series)
+                grid = np.linspace(lo, hi, 50) if hi > lo else np.array([lo])
+                y = np.stack([np.interp(grid, s[:, 0], s[:, 1]) for s in series])
+                ax.plot(grid / unit, y.mean(0), color=f"C{c}", label=f"{arm} ({len(series)})")
+                if len(series) > 1:
+                    ax.fill_between(grid / unit, y.mean(0) - y.std(0), y.mean(0) + y.std(0),
+                                    color=f"C{c}", alpha=0.2)
+            ax.set_xlabel(xl)
+            ax.set_title(yl, fontsize=10)
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def phases_figure(data: dict, scenario: str, png: Path) -> None:
+    """Per phase, one bar per policy (mean over seeds, +- std) of each phase column."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lunar_exp.task.landing import PHASES
+
+    policies = list(data)
+    fig, axes = plt.subplots(1, len(PHASE_COLUMNS), figsize=(4 * len(PHASE_COLUMNS), 3.6))
+    width = 0.8 / max(len(policies), 1)
+    for ax, (col, label, _) in zip(axes, PHASE_COLUMNS):
+        for k, p in enumerate(policies):
+            cells = [data[p][scenario][ph].get(col, {"mean": 0.0, "std": 0.0}) for ph in PHASES]
+            ax.bar(np.arange(len(PHASES)) + k * width, [c["mean"] for c in cells], width,
+                   yerr=[c["std"] for c in cells], label=p, color=f"C{k}")
+        ax.set_xticks(np.arange(len(PHASES)) + 0.4 - width / 2)
+        ax.set_xticklabels([ph.replace("_", "\n") for ph in PHASES], fontsize=8)
+        ax.set_title(label, fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"phases on {scenario} (mean over the episodes reaching each; +- std over seeds)",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def markdown(args, report: dict, command: str, limits) -> str:
+    labels = [_label(k, lab, limits) for k, lab, *_ in METRICS]
+    head = "| policy | seeds | " + " | ".join(labels) + " |\n" + "|---" * (len(METRICS) + 2) + "|"
+    md = [f"# Ablation study `{args.name}`: each arm against `{REFERENCE}` on the same test "
+          "episodes\n",
+          f"`{command}`. {len(report['arms'])} arms; each run's `best.pt` (chosen on validation "
+          "episodes) and the two baselines scored on the same test episodes of the test stream "
+          f"(evaluation seed {EVAL_SEED}), under the default task and reward: "
+          + ", ".join(f"{sc} {n} (hash `{report['episodes_hash'][sc]}`)"
+                      for sc, n in args.episodes.items())
+          + ". Episode peaks over the physics substeps; limits from conf/task. Method: "
+          "docs/ablation.md.\n"]
+    if report["missing"]:
+        md.append(f"**Incomplete**: not finished yet: {', '.join(report['missing'])}.\n")
+    md.append("## Per arm (mean ± std over seeds)\n")
+    for sc, n in args.episodes.items():
+        md += [f"### {sc} ({n} episodes)\n", head]
+        for b in BASELINES:
+            s = report["baselines"][b][sc]
+            md.append(f"| {b} | - | " + " | ".join(fmt.format(s[k]) for k, _, _, _, _, fmt in METRICS) + " |")
+        for arm, per in report["arms"].items():
+            seeds = per[sc][METRICS[0][0]]["n"]
+            md.append(f"| {arm} | {seeds} | "
+                      + " | ".join(_cell(per[sc][k], fmt) for k, _, _, _, _, fmt in METRICS) + " |")
+        md.append("")
+    md.append(f"## Paired difference to `{REFERENCE}` (arm − {REFERENCE}; 95 % bootstrap "
+              f"interval over the test episodes and the seeds, {args.bootstrap} replicates)\n")
+    for sc in args.episodes:
+        md += [f"### {sc}\n", "| arm | " + " | ".join(labels) + " |",
+               "|---" * (len(METRICS) + 1) + "|"]
+        for arm, per in report["paired"].items():
+            md.append(f"| {arm} | " + " | ".join(
+                f"{fmt.format(per[sc][k]['diff'])} [{fmt.format(per[sc][k]['low'])}, "
+                f"{fmt.format(per[sc][k]['high'])}] {per[sc][k]['verdict']}"
+                for k, _, _, _, _, fmt in METRICS) + " |")
+        md.append("")
+    md += ["## Learning curves\n", "Periodic evaluation (validation episodes) against frames and "
+           "training wall time; mean over seeds, band ± one std.\n",
+           "![learning curves](learning_curves.png)\n",
+           "## Phases (paper 3.1, 7.2)\n",
+           "On the envelope's test episodes: the share reaching each phase and, over those, the "
+           "mean per episode; mean ± std over seeds (every scenario in report.json).\n",
+           "| policy | phase | reached | " + " | ".join(lab for _, lab, _ in PHASE_COLUMNS) + " |",
+           "|---" * (len(PHASE_COLUMNS) + 3) + "|"]
+    sc = "random" if "random" in args.episodes else next(iter(args.episodes))
+    for policy, per in report["phases"].items():
+        for ph, cells in per[sc].items():
+            md.append(f"| {policy} | {ph} | {_cell(cells['reached'], '{:.2f}')} | " + " | ".join(
+                _cell(cells[c], fmt) if c in cells else "-" for c, _, fmt in PHASE_COLUMNS) + " |")
+    md += ["", "![phases](phases.png)\n", "## Training\n",
+           "| run | attempts | frames | wall time (min) | scored |", "|---|---|---|---|---|"]
+    for name, r in report["runs"].items():
+        md.append(f"| {name} | {r['attempts']} | {r['frames']} | {r['wall_time_s'] / 60:.1f} | "
+                  f"`{r['checkpoint']}` |")
+    return "\n".join(md) + "\n"
+
+
+def wandb_summary(args, report: dict, out: Path, wandb_cfg) -> None:
+    """The report's tables and figures, logged to one run in the study's wandb group."""
+    import os
+
+    if wandb_cfg.mode == "disabled":
+        return
+    os.environ["WANDB_MODE"] = wandb_cfg.mode            # as lunar_exp.rl.logger: no telemetry
+    import wandb
+
+    d = args.runs / "report"
+    d.mkdir(parents=True, exist_ok=True)
+    keys = [k for k, *_ in METRICS]
+    arms = wandb.Table(columns=["scenario", "policy", "seeds", *keys, *(f"{k}_std" for k in keys)])
+    for sc in args.episodes:
+        for b in BASELINES:
+            s = report["baselines"][b][sc]
+            arms.add_data(sc, b, 0, *(s[k] for k in keys), *(0.0 for _ in keys))
+        for arm, per in report["arms"].items():
+            arms.add_data(sc, arm, per[sc][keys[0]]["n"], *(per[sc][k]["mean"] for k in keys),
+                          *(per[sc][k]["std"] for k in keys))
+    pairs = wandb.Table(columns=["scenario", "arm", "metric", "diff", "low", "high", "verdict"])
+    for arm, per in report["paired"].items():
+        for sc in args.episodes:
+            for k in keys:
+                c = per[sc][k]
+                pairs.add_data(sc, arm, k, c["diff"], c["low"], c["high"], c["verdict"])
+    ph = wandb.Table(columns=["scenario", "policy", "phase", "reached", *(c for c, _, _ in PHASE_COLUMNS)])
+    for policy, per in report["phases"].items():
+        for sc, phases_ in per.items():
+            for name, cells in phases_.items():
+                ph.add_data(sc, policy, name, cells["reached"]["mean"],
+                            *(cells[c]["mean"] if c in cells else None for c, _, _ in PHASE_COLUMNS))
+    run = wandb.init(project=wandb_cfg.project, entity=wandb_cfg.entity, mode=wandb_cfg.mode,
+                     dir=str(d), group=args.name, job_type="report", name=f"{args.name}-report",
+                     tags=["report", *args.arms], reinit="finish_previous",
+                     config={"study": report["study"], "episodes_hash": report["episodes_hash"]})
+    run.log({"arms": arms, "paired": pairs, "phases": ph,
+             "learning_curves": wandb.Image(str(out / "learning_curves.png")),
+             "phases_figure": wandb.Image(str(out / "phases.png"))})
+    run.summary["complete"] = not report["missing"]
+    run.finish()
+
+
+def report(args, runs: dict, evals: dict, command: str) -> dict:
+    from experiments.common import write_result
+    from lunar_exp.config import compose
+
+    base = compose([])
+    limits = base.task.limits
+    finished = {n for n, r in runs.items() if r.best() is not None and r.state == "finished"}
+    arms = {a: [f.name for f in (run_folder(args, a, s) for s in args.seeds) if f.name in finished]
+            for a in args.arms}
+    if not arms[REFERENCE]:
+        print(f"ablation: no finished run of {REFERENCE} yet: no report", file=sys.stderr)
+        return {}
+    arms = {a: names for a, names in arms.items() if names}
+    hashes = check_hashes(args, {k: v for k, v in evals.items()
+                                 if k[0] in finished or k[0] in BASELINES}, arms)
+    data = state(args, runs, evals, limits)
+    result = {"question": f"The ablation study {args.name}: what each part of the formulation "
+                          f"buys, each arm against {REFERENCE} on the same test episodes",
+              "study": identity(args), "reference": REFERENCE,
+              "complete": len(finished) == len(runs),
+              "missing": sorted(set(runs) - finished),
+              "limits": {"lin_acc": float(limits.lin_acc.limit), "ang_acc": float(limits.ang_acc.limit)},
+              "episodes_hash": hashes, "runs": data["runs"], "baselines": data["baselines"],
+              "arms": per_arm(args, arms, evals, limits),
+              "paired": paired(args, arms, evals, limits),
+              "phases": phases(args, {**{b: [b] for b in BASELINES}, **arms}, evals,
+                               float(base.env.control_timestep))}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    curves_figure(args, arms, runs, out / "learning_curves.png")
+    phases_figure(result["phases"], "random" if "random" in args.episodes
+                  else next(iter(args.episodes)), out / "phases.png")
+    write_result("report", result, markdown(args, result, command, limits), out=out,
+                 config=train_config(args, REFERENCE, args.seeds[0]), command=command)
+    wandb_summary(args, result, out, train_config(args, REFERENCE, args.seeds[0]).wandb)
+    return result
+
+
+def main(argv=None) -> int:
+    from lunar_exp.results import command_line
+
+    this_checkout()
+    args = parse(argv)
+    command = command_line(None if argv is None else [__file__, *argv])
+    check_configs(args)
+    check_out(args)
+    if not args.no_train:
+        train(args, lambda: write_state(args, state(args, runs_of(args)), command))
+    runs = runs_of(args)
+    evals = score(args, runs)
+    from lunar_exp.config import compose
+
+    write_state(args, state(args, runs, evals, compose([]).task.limits), command)
+    result = report(args, runs, evals, command)
+    unfinished = [n for n, r in runs.items() if r.state != "finished"]
+    if unfinished:
+        print(f"ablation: not finished: {', '.join(unfinished)}; run the same command again "
+              "to continue them", file=sys.stderr)
+        return 1
+    return 0 if result else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
