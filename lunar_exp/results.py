@@ -16,7 +16,8 @@ as its top-level "provenance" key, a Markdown one as its first block (an HTML co
 `python -m lunar_exp.results` writes each results folder's INDEX.md (one row per result: its
 .json, .md and .png together, with its question, command, revision, date, status and links);
 `--check` exits 1 where an INDEX.md is out of date; `--readme` rewrites the README's headline
-table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline result.
+table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline result and its
+ablation table (between ABLATION_BEGIN and ABLATION_END) from the current ablation report.
 """
 from __future__ import annotations
 
@@ -34,6 +35,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FOLDERS = ("experiments/results", "studies/results", "benchmarks/results")
 HEADLINE = "benchmarks/results/sb3_lr3e-4.json"     # the current headline (README's table)
 HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"
+ABLATION = "experiments/results/ablation/report.json"   # the ablation study (README's table)
+ABLATION_BEGIN, ABLATION_END = "<!-- ablation:begin -->", "<!-- ablation:end -->"
 FIELDS = ("command", "revision", "date", "config_hash", "status")
 INDEX = "INDEX.md"
 STATUS_ORDER = ("current", "superseded", "history")
@@ -351,19 +354,72 @@ def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
     return render_headline(json.loads(Path(path).read_text()))
 
 
-def readme_block(text: str) -> str | None:
-    """The text between the README's headline markers (None: no markers)."""
-    i, j = text.find(HEADLINE_BEGIN), text.find(HEADLINE_END)
+def render_ablation(report: dict) -> str:
+    """The README's ablation table of an ablation report (experiments/ablation.py's JSON): per
+    baseline and arm, success on the envelope and the median episode-peak linear acceleration
+    on each scenario, mean ± std over seeds, each arm's verdict against the reference arm."""
+    scenarios = list(report["study"]["episodes"])
+    ref = report["reference"]
+    first = scenarios[0]
+    lines = [f"| policy | seeds | success ({first}) | "
+             + " | ".join(f"median peak lin, {sc} (m/s^2)" for sc in scenarios) + " |",
+             "|---" * (len(scenarios) + 3) + "|"]
+    for b, per in report["baselines"].items():
+        lines.append(f"| {b} | - | {per[first]['success']:.2f} | "
+                     + " | ".join(f"{per[sc]['median_peak_lin']:.2f}" for sc in scenarios) + " |")
+
+    def cell(arm, sc, key):
+        d = report["arms"][arm][sc][key]
+        text = _fmt(list(d["per_seed"].values()))
+        verdict = report["paired"].get(arm, {}).get(sc, {}).get(key, {}).get("verdict")
+        return f"{text} ({verdict})" if verdict else text
+    for arm, per in report["arms"].items():
+        name = f"{arm} (reference)" if arm == ref else arm
+        lines.append(f"| {name} | {per[first]['success']['n']} | {cell(arm, first, 'success')} | "
+                     + " | ".join(cell(arm, sc, "median_peak_lin") for sc in scenarios) + " |")
+    if report.get("missing"):
+        lines += ["", f"Incomplete: {', '.join(report['missing'])} not finished."]
+    return "\n".join(lines) + "\n"
+
+
+def ablation_table(path: Path | str = ROOT / ABLATION) -> str:
+    """The README's ablation block: the table of the current ablation report, or a line saying
+    that there is none (no stale numbers)."""
+    path = Path(path)
+    shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+    if not path.is_file():
+        return (f"No current result: `python -m experiments.ablation` writes `{shown}`, "
+                "then `python -m lunar_exp.results --readme` this table.\n")
+    report = json.loads(path.read_text())
+    prov = report.get("provenance") or {}
+    if prov.get("status") != "current":
+        return (f"`{shown}` is {prov.get('status') or 'without provenance'} (revision "
+                f"{prov.get('revision')}): not shown; `python -m experiments.ablation` "
+                "writes a current one.\n")
+    return render_ablation(report)
+
+
+def readme_block(text: str, begin: str = HEADLINE_BEGIN, end: str = HEADLINE_END) -> str | None:
+    """The text between the README's markers (None: no markers)."""
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
         return None
-    return text[i + len(HEADLINE_BEGIN):j].strip("\n") + "\n"
+    return text[i + len(begin):j].strip("\n") + "\n"
 
 
-def with_readme_block(text: str, table: str) -> str:
-    i, j = text.find(HEADLINE_BEGIN), text.find(HEADLINE_END)
+def with_readme_block(text: str, table: str, begin: str = HEADLINE_BEGIN,
+                      end: str = HEADLINE_END) -> str:
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
-        raise ValueError(f"no {HEADLINE_BEGIN} ... {HEADLINE_END} markers")
-    return text[:i + len(HEADLINE_BEGIN)] + "\n" + table + text[j:]
+        raise ValueError(f"no {begin} ... {end} markers")
+    return text[:i + len(begin)] + "\n" + table + text[j:]
+
+
+def readme_blocks(headline: Path | str = ROOT / HEADLINE,
+                  ablation: Path | str = ROOT / ABLATION) -> dict:
+    """(begin, end) markers -> the README block generated between them."""
+    return {(HEADLINE_BEGIN, HEADLINE_END): headline_table(headline),
+            (ABLATION_BEGIN, ABLATION_END): ablation_table(ablation)}
 
 
 # ---------------------------------------------------------------- entry point
@@ -375,8 +431,10 @@ def main(argv=None) -> int:
                    help="write nothing; exit 1 if an INDEX.md (or the README's headline table "
                         "with --readme) is out of date")
     p.add_argument("--readme", action="store_true",
-                   help="also the README's headline table, from --headline")
+                   help="also the README's headline and ablation tables, from --headline and "
+                        "--ablation")
     p.add_argument("--headline", default=str(ROOT / HEADLINE))
+    p.add_argument("--ablation", default=str(ROOT / ABLATION))
     p.add_argument("--folders", nargs="+", help=f"default: {' '.join(FOLDERS)} (of this checkout)")
     args = p.parse_args(argv)
     folders = [Path(f) for f in (args.folders or [ROOT / f for f in FOLDERS])]
@@ -386,12 +444,13 @@ def main(argv=None) -> int:
             if not r["provenance"]:
                 print(f"warning: {f / r['name']}: no provenance", file=sys.stderr)
     readme = ROOT / "README.md"
+    blocks = readme_blocks(args.headline, args.ablation) if args.readme else {}
     if args.check:
         stale = stale_indexes(folders)
-        if args.readme and readme.is_file():
-            block = readme_block(readme.read_text())
-            if block is not None and block != headline_table(args.headline):
-                stale.append(readme)
+        if readme.is_file() and any(
+                readme_block(readme.read_text(), *m) not in (None, table)
+                for m, table in blocks.items()):
+            stale.append(readme)
         for s in stale:
             print(f"{s}: out of date; run python -m lunar_exp.results"
                   + (" --readme" if s == readme else ""), file=sys.stderr)
@@ -400,11 +459,12 @@ def main(argv=None) -> int:
         print(w)
     if args.readme:
         text = readme.read_text()
-        if readme_block(text) is None:
-            print(f"{readme}: no {HEADLINE_BEGIN} ... {HEADLINE_END} markers; not changed",
-                  file=sys.stderr)
-            return 1
-        readme.write_text(with_readme_block(text, headline_table(args.headline)))
+        for (begin, end), table in blocks.items():
+            if readme_block(text, begin, end) is None:
+                print(f"{readme}: no {begin} ... {end} markers; not changed", file=sys.stderr)
+                return 1
+            text = with_readme_block(text, table, begin, end)
+        readme.write_text(text)
         print(readme)
     return 0
 

@@ -14,6 +14,7 @@ LAYERS = {
     "envs": 3,
     "analysis": 4, "rl": 4, "video": 4,
     "validate": 5, "cli": 5, "evaluate": 5, "train": 5, "report": 5, "view": 5, "api": 5,
+    "study": 5,
     "__init__": 6,
 }
 

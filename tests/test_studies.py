@@ -293,18 +293,6 @@ def test_make_media_refuses_a_bad_episode_in_one_line(capsys):
     assert err.startswith("make_media:") and len(err.splitlines()) == 1
 
 
-@pytest.mark.slow
-def test_reward_ablation_smoke(tmp_path):
-    """One tiny training run (the smoke preset, two batches) and its report."""
-    from experiments import reward_ablation
-
-    reward_ablation.main(["--variants", "paper", "--seeds", "0", "--frames", "1024",
-                          "--launcher", "basic", "--sweep-dir", str(tmp_path / "sweep"),
-                          "--out", str(tmp_path / "ablation"), "+experiment=smoke"])
-    _provenance(tmp_path / "ablation" / "report.md")
-    _provenance(tmp_path / "ablation" / "report.json")
-
-
 def test_headline_parses_its_options_and_scores_seeds_against_the_targets():
     """experiments/headline.py trains for an hour: here its command line and its checks."""
     from experiments import headline
