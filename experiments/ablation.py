@@ -247,6 +247,20 @@ def train_command(args) -> list[str]:
                   *args.overrides]
 
 
+def _wait_group(pgid: int, timeout: float = 300.0) -> None:
+    """Until every process of the multirun's group has ended: after a stop the launcher may
+    end before its jobs have written their checkpoints."""
+    import os
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except (ProcessLookupError, PermissionError):
+            return
+        time.sleep(0.5)
+
+
 def train(args, write_state) -> None:
     """The multirun, unless every run has finished; the state is rewritten as runs finish. A
     stop (Ctrl-C, SIGTERM) reaches every job, which checkpoints: the next call continues."""
@@ -259,10 +273,13 @@ def train(args, write_state) -> None:
     print(f"ablation: {len(todo)} of {len(runs)} runs to train or continue: "
           f"{' '.join(cmd[1:])}", flush=True)
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True)
+    stopped = []
 
     def forward(signum, frame):               # the jobs run in their own session
+        import os
+
+        stopped.append(signum)
         try:
-            import os
             os.killpg(proc.pid, signal.SIGTERM)
         except ProcessLookupError:
             pass
@@ -278,7 +295,12 @@ def train(args, write_state) -> None:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+    _wait_group(proc.pid)
     write_state()
+    if stopped:
+        print(f"ablation: stopped ({signal.Signals(stopped[0]).name}); every job checkpointed: "
+              "run the same command again to continue", file=sys.stderr)
+        sys.exit(128 + stopped[0])
     if proc.returncode:
         print(f"ablation: the multirun exited with {proc.returncode}; run the same command "
               "again to continue", file=sys.stderr)

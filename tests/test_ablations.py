@@ -103,3 +103,93 @@ def test_every_variant_scores_the_same_evaluation_episodes(scenario):
         np.testing.assert_array_equal(drawn(over), default, err_msg=str(over))
     if scenario == "random":
         assert np.ptp(default[:, 0]) > 10              # the envelope: the masses differ
+
+
+# ---------------------------------------------------------------- the ablation study's arms
+
+# conf/ablation/ARM.yaml -> the config keys it changes against `full` (a prefix: every key
+# under it may change, and at least one must).
+ARMS = {"full": set(), "no_peak": {"reward"}, "no_barrier": {"reward"},
+        "no_peak_growth": {"reward"}, "no_gating": {"reward"},
+        "world_frame": {"task.observation.frame"}, "no_dr": {"randomization"},
+        "end_to_end": {"task.action"},
+        "paper_formulation": {"reward", "task.action.base", "algo.critic_inputs", "algo.kl_stop"}}
+
+
+def leaves(node, path=""):
+    from omegaconf import OmegaConf
+
+    data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+    out = {}
+    for k, v in data.items():
+        if isinstance(v, dict) and v:
+            out.update(leaves(v, f"{path}{k}."))
+        else:
+            out[f"{path}{k}"] = v
+    return out
+
+
+def changed(a, b) -> set:
+    la, lb = leaves(a), leaves(b)
+    return {k for k in la.keys() | lb.keys() if la.get(k, "<absent>") != lb.get(k, "<absent>")}
+
+
+def test_the_arms_are_the_files_of_conf_ablation():
+    from lunar_exp.config import CONF_DIR
+
+    assert sorted(p.stem for p in (CONF_DIR / "ablation").glob("*.yaml")) == sorted(ARMS)
+
+
+@pytest.mark.parametrize("arm", sorted(ARMS))
+def test_each_arm_names_itself_and_changes_only_what_it_names(arm):
+    full, cfg = compose(["+ablation=full"]), compose([f"+ablation={arm}"])
+    validate(cfg)
+    assert cfg.study.name == "ablation" and cfg.study.arm == arm and not cfg.study.resume
+    diff = changed(cfg, full) - {"study.arm"}
+    named = ARMS[arm]
+    stray = {k for k in diff if not any(k == n or k.startswith(n + ".") for n in named)}
+    assert not stray, f"{arm} changes {sorted(stray)} beyond {sorted(named)}"
+    for n in named:
+        assert any(k == n or k.startswith(n + ".") for k in diff), f"{arm}: {n} unchanged"
+
+
+def test_the_full_arm_is_the_default_run():
+    assert changed(compose(["+ablation=full"]), compose([])) == {"study.name", "study.arm"}
+
+
+def test_an_arm_stands_for_the_overrides_it_sets():
+    from lunar_exp.config import preset_overrides
+
+    assert preset_overrides("ablation", "full") == []
+    assert preset_overrides("ablation", "no_dr") == ["variant=no_dr"]
+    over = preset_overrides("ablation", "paper_formulation")
+    assert over == ["reward=paper", "task.action.base=nominal", "algo.critic_inputs=observation",
+                    "algo.kl_stop=minibatch"]
+    # the overrides compose to the arm itself
+    assert changed(compose(over + ["study.name=ablation", "study.arm=paper_formulation"]),
+                   compose(["+ablation=paper_formulation"])) == set()
+
+
+def test_the_study_command_is_checked_arm_by_arm_before_it_runs(capsys):
+    """`+ablation=glob(*)` expands over conf/ablation/ in the pre-check: a key one arm cannot
+    take, or a malformed study name, is refused in one line (exit 2) before any job starts."""
+    from lunar_exp.cli import _jobs, precheck
+
+    jobs = _jobs(["+ablation=glob(*)", "seed=0,1"])
+    assert sorted(j[0] for j in jobs[:len(ARMS)]) == sorted(f"+ablation={a}" for a in ARMS)
+    for argv, needle in ((["algo.lr=-1"], "algo.lr=-1"), (["study.name=a b"], "study.name")):
+        with pytest.raises(SystemExit) as e:
+            precheck("config", ["-m", "+ablation=glob(*)", "seed=0,1", *argv])
+        err = capsys.readouterr().err.strip()
+        assert e.value.code == 2 and needle in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("over, needle", [
+    (["study.arm=-x"], "study.arm"), (["study.name=" + "n" * 65], "study.name"),
+    (["study.resume=true"], "study.resume=true: needs study.arm"),
+    (["study.resume=yes"], "study.resume")])
+def test_the_study_keys_are_checked(over, needle):
+    from lunar_exp.validate import ConfigError
+
+    with pytest.raises(ConfigError, match=needle):
+        validate(compose(over))
