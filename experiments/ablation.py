@@ -247,18 +247,19 @@ def train_command(args) -> list[str]:
                   *args.overrides]
 
 
-def _wait_group(pgid: int, timeout: float = 300.0) -> None:
-    """Until every process of the multirun's group has ended: after a stop the launcher may
-    end before its jobs have written their checkpoints."""
+def _settle(args, pgid: int, timeout: float = 300.0) -> None:
+    """After the launcher has ended: until no run is held by a job (a stopped job writes
+    last.pt, evaluates once and closes its logs first), then what is left of the group ends
+    (a launcher ended by the stop leaves its pool's idle workers behind)."""
     import os
 
     deadline = time.time() + timeout
-    while time.time() < deadline:
-        try:
-            os.killpg(pgid, 0)
-        except (ProcessLookupError, PermissionError):
-            return
+    while time.time() < deadline and any(r.state == "running" for r in runs_of(args).values()):
         time.sleep(0.5)
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def train(args, write_state) -> None:
@@ -295,7 +296,7 @@ def train(args, write_state) -> None:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-    _wait_group(proc.pid)
+    _settle(args, proc.pid)
     write_state()
     if stopped:
         print(f"ablation: stopped ({signal.Signals(stopped[0]).name}); every job checkpointed: "

@@ -274,7 +274,7 @@ def test_a_stopped_study_continues_and_a_finished_one_trains_nothing(tiny_study)
         chain = r.chain()
         assert chain[0].attempt == r.attempts[0] and chain[0].until > 0
         frames = [row["frames"] for row in r.rows()]
-        assert frames == sorted(set(frames)) and frames[-1] == 4096
+        assert frames == sorted(frames) and frames[-1] == 4096      # a stop logs its evaluation at its frames
     state = json.loads((tmp / "out" / "state.json").read_text())
     assert {n: s["state"] for n, s in state["runs"].items()} == {"full-s0": "finished",
                                                                  "no_peak-s0": "finished"}
