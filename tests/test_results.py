@@ -212,3 +212,67 @@ def test_the_readme_block_is_rewritten_between_its_markers():
     assert R.readme_block(new) == "| new |\n"
     with pytest.raises(ValueError):
         R.with_readme_block("no markers\n", "| t |\n")
+
+
+# ------------------------------------------------------------------ the ablation table
+
+def _ablation_report(status="current"):
+    cell = lambda v: {"mean": v, "std": 0.0, "n": 2, "per_seed": {"a-s0": v, "a-s1": v}}  # noqa: E731
+    metrics = lambda v: {"success": cell(1.0), "median_peak_lin": cell(v)}              # noqa: E731
+    return {"provenance": {"status": status, "revision": "abc1234"},
+            "study": {"episodes": {"random": 256, "tc3": 64}}, "reference": "full",
+            "baselines": {"impedance": {sc: {"success": 0.99, "median_peak_lin": 3.04}
+                                        for sc in ("random", "tc3")}},
+            "arms": {"full": {"random": metrics(2.6), "tc3": metrics(4.2)},
+                     "no_peak": {"random": metrics(2.9), "tc3": metrics(4.5)}},
+            "paired": {"no_peak": {sc: {"success": {"verdict": "not separable"},
+                                        "median_peak_lin": {"verdict": "worse"}}
+                                   for sc in ("random", "tc3")}},
+            "missing": []}
+
+
+def test_the_ablation_table_renders_the_arms_against_the_reference(tmp_path):
+    lines = R.render_ablation(_ablation_report()).splitlines()
+    assert lines[0] == ("| policy | seeds | success (random) | median peak lin, random (m/s^2) | "
+                        "median peak lin, tc3 (m/s^2) |")
+    assert lines[2] == "| impedance | - | 0.99 | 3.04 | 3.04 |"
+    assert lines[3] == "| full (reference) | 2 | 1.00 ± 0.00 | 2.60 ± 0.00 | 4.20 ± 0.00 |"
+    assert lines[4] == ("| no_peak | 2 | 1.00 ± 0.00 (not separable) | 2.90 ± 0.00 (worse) | "
+                        "4.50 ± 0.00 (worse) |")
+    unfinished = {**_ablation_report(), "missing": ["no_peak-s2"]}
+    assert R.render_ablation(unfinished).splitlines()[-1] == "Incomplete: no_peak-s2 not finished."
+
+
+def test_without_a_current_ablation_report_the_table_says_so(tmp_path):
+    """No stale numbers: a missing report, or one that is not current, is named, not shown."""
+    missing = R.ablation_table(tmp_path / "report.json")
+    assert missing.startswith("No current result: `python -m experiments.ablation` writes")
+    (tmp_path / "report.json").write_text(json.dumps(_ablation_report("history")))
+    old = R.ablation_table(tmp_path / "report.json")
+    assert "is history (revision abc1234): not shown" in old and "2.60" not in old
+    (tmp_path / "report.json").write_text(json.dumps(_ablation_report()))
+    assert R.ablation_table(tmp_path / "report.json") == R.render_ablation(_ablation_report())
+
+
+def test_the_readme_ablation_table_is_generated_from_the_ablation_report():
+    block = R.readme_block((ROOT / "README.md").read_text(), R.ABLATION_BEGIN, R.ABLATION_END)
+    assert block is not None, f"README.md has no {R.ABLATION_BEGIN} ... {R.ABLATION_END} markers"
+    assert block == R.ablation_table(ROOT / R.ABLATION), (
+        "README's ablation table differs from the ablation report; run "
+        "python -m lunar_exp.results --readme")
+
+
+def test_check_finds_a_stale_readme_ablation_table(tmp_path, monkeypatch, capsys):
+    readme = tmp_path / "README.md"
+    text = (ROOT / "README.md").read_text()
+    readme.write_text(R.with_readme_block(text, "| stale |\n", R.ABLATION_BEGIN, R.ABLATION_END))
+    monkeypatch.setattr(R, "ROOT", tmp_path)
+    args = ["--folders", str(tmp_path), "--headline", str(ROOT / R.HEADLINE),
+            "--ablation", str(tmp_path / "none.json")]
+    R.main(args)                                           # the folder's INDEX.md
+    assert R.main(["--check", "--readme", *args]) == 1
+    assert "README.md: out of date" in capsys.readouterr().err
+    assert R.main(["--readme", *args]) == 0
+    assert R.main(["--check", "--readme", *args]) == 0
+    assert R.readme_block(readme.read_text(), R.ABLATION_BEGIN, R.ABLATION_END) == \
+        R.ablation_table(tmp_path / "none.json")
