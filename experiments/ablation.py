@@ -109,7 +109,8 @@ def parse(argv):
                    help="hydra/launcher: joblib (here), submitit_slurm or lunar_slurm (a cluster)")
     p.add_argument("--jobs", type=int, default=2, help="joblib: runs at a time (one thread each)")
     p.add_argument("--episodes", default=",".join(f"{k}={v}" for k, v in SCENARIOS.items()),
-                   help="test episodes per scenario (default: %(default)s)")
+                   help="test episodes per scenario, the first of the test stream; a "
+                        "scenario left out keeps its default (%(default)s)")
     p.add_argument("--name", default="ablation", help="the study: its wandb group, RUNS, OUT")
     p.add_argument("--runs", type=Path, help="the study's run dirs (default: runs/NAME)")
     p.add_argument("--out", type=Path, help="its results (default: experiments/results/NAME)")
@@ -133,6 +134,11 @@ def parse(argv):
         refuse(f"--arms {','.join(args.arms)}: needs {REFERENCE}, the arm every other is "
                "compared with")
     args.seeds = _ints(args.seeds, "--seeds")
+    from lunar_exp.seeding import MAX_SEED
+
+    for s in args.seeds:
+        if not 0 <= s <= MAX_SEED:
+            refuse(f"--seeds {s}: seeds are integers in [0, 2**32)")
     args.episodes = {**SCENARIOS, **_episodes(args.episodes)}
     if args.jobs < 1:
         refuse(f"--jobs {args.jobs}: at least 1")
@@ -190,7 +196,7 @@ def train_config(args, arm: str, seed: int):
     from lunar_exp.config import compose
 
     return compose([f"+ablation={arm}", f"seed={seed}", f"study.name={args.name}",
-                    *args.overrides])
+                    f"hydra/launcher={args.launcher}", *args.overrides])
 
 
 def check_configs(args) -> None:
@@ -370,13 +376,9 @@ def score(args, runs: dict) -> dict:
 
 def episode_values(episodes: list[dict], limits) -> dict:
     """Per-episode values the metrics read (METRICS), each an array over the episodes."""
-    lin = np.array([e["peak_lin_acc"] for e in episodes])
-    ang = np.array([e["peak_ang_acc"] for e in episodes])
-    return {"success": np.array([float(e["success"]) for e in episodes]),
-            "peak_lin_acc": lin, "peak_ang_acc": ang,
-            "lin_within": (lin <= limits.lin_acc.limit).astype(float),
-            "ang_within": (ang <= limits.ang_acc.limit).astype(float),
-            "return": np.array([e["return"] for e in episodes])}
+    from lunar_exp.task.metrics import peak_values
+
+    return {**peak_values(episodes, limits), "return": np.array([e["return"] for e in episodes])}
 
 
 def scores(ev: dict, limits) -> dict:
@@ -431,7 +433,7 @@ def _cell(d: dict, fmt: str) -> str:
         f"{fmt.format(d['mean'])} ± {fmt.format(d['std'])}"
 
 
-def check_hashes(args, evals: dict, arms: dict) -> dict:
+def check_hashes(args, evals: dict) -> dict:
     """scenario -> the one hash of its test episodes; refuses (exit 2) where a policy scored
     other episodes."""
     out = {}
@@ -673,7 +675,7 @@ def wandb_summary(args, report: dict, out: Path, wandb_cfg) -> None:
                 ph.add_data(sc, policy, name, cells["reached"]["mean"],
                             *(cells[c]["mean"] if c in cells else None for c, _, _ in PHASE_COLUMNS))
     run = wandb.init(project=wandb_cfg.project, entity=wandb_cfg.entity, mode=wandb_cfg.mode,
-                     dir=str(d), group=args.name, job_type="report", name=f"{args.name}-report",
+                     dir=str(d), group=wandb_cfg.group or args.name, job_type="report", name=f"{args.name}-report",
                      tags=["report", *args.arms], reinit="finish_previous",
                      config={"study": report["study"], "episodes_hash": report["episodes_hash"]})
     run.log({"arms": arms, "paired": pairs, "phases": ph,
@@ -697,7 +699,7 @@ def report(args, runs: dict, evals: dict, command: str) -> dict:
         return {}
     arms = {a: names for a, names in arms.items() if names}
     hashes = check_hashes(args, {k: v for k, v in evals.items()
-                                 if k[0] in finished or k[0] in BASELINES}, arms)
+                                 if k[0] in finished or k[0] in BASELINES})
     data = state(args, runs, evals, limits)
     result = {"question": f"The ablation study {args.name}: what each part of the formulation "
                           f"buys, each arm against {REFERENCE} on the same test episodes",

@@ -166,10 +166,10 @@ def test_the_report_refuses_to_compare_other_episodes(tmp_path, capsys):
     args = _args(tmp_path, "--episodes", "random=2,tc1=1,tc2=1,tc3=1")
     evals = {(p, sc): {"episodes_hash": "a"} for p in ("full-s0", "no_peak-s0", "nominal",
                                                        "impedance") for sc in args.episodes}
-    assert ablation.check_hashes(args, evals, {}) == {sc: "a" for sc in args.episodes}
+    assert ablation.check_hashes(args, evals) == {sc: "a" for sc in args.episodes}
     evals["no_peak-s0", "tc2"] = {"episodes_hash": "b"}
     with pytest.raises(SystemExit) as e:
-        ablation.check_hashes(args, evals, {})
+        ablation.check_hashes(args, evals)
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and len(err.splitlines()) == 1
     assert "tc2" in err and "b: no_peak-s0" in err and "not compared" in err

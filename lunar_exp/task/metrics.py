@@ -129,15 +129,25 @@ class EpisodeMetrics:
 MARGIN = 0.25
 
 
+def peak_values(episodes: list[dict], limits) -> dict:
+    """Per episode, in order, what the targets read (`limits`: task.limits): success (0 or 1),
+    the episode peaks, and whether each peak is within its limit (0 or 1; at it counts)."""
+    lin = np.array([e["peak_lin_acc"] for e in episodes], dtype=float)
+    ang = np.array([e["peak_ang_acc"] for e in episodes], dtype=float)
+    return {"success": np.array([float(e["success"]) for e in episodes]),
+            "peak_lin_acc": lin, "peak_ang_acc": ang,
+            "lin_within": (lin <= limits.lin_acc.limit).astype(float),
+            "ang_within": (ang <= limits.ang_acc.limit).astype(float)}
+
+
 def peak_summary(episodes: list[dict], limits) -> dict:
     """What the targets read of a set of episodes: success rate, median episode peaks and the
     share within the limits (`limits`: task.limits)."""
-    lin = np.array([e["peak_lin_acc"] for e in episodes])
-    ang = np.array([e["peak_ang_acc"] for e in episodes])
-    return {"success": float(np.mean([e["success"] for e in episodes])),
-            "median_peak_lin": float(np.median(lin)), "median_peak_ang": float(np.median(ang)),
-            "lin_within": float(np.mean(lin <= limits.lin_acc.limit)),
-            "ang_within": float(np.mean(ang <= limits.ang_acc.limit))}
+    v = peak_values(episodes, limits)
+    return {"success": float(v["success"].mean()),
+            "median_peak_lin": float(np.median(v["peak_lin_acc"])),
+            "median_peak_ang": float(np.median(v["peak_ang_acc"])),
+            "lin_within": float(v["lin_within"].mean()), "ang_within": float(v["ang_within"].mean())}
 
 
 def summarize(episodes: list[dict]) -> dict:
