@@ -59,7 +59,8 @@ METRICS = (
     ("ang_within", "peak ang <= {ang}", "ang_within", "mean", True, "{:.2f}"),
     ("return", "return", "return", "mean", True, "{:.1f}"),
 )
-PHASE_COLUMNS = (("duration_s", "duration (s)", "{:.3f}"), ("peak_lin_acc", "peak lin (m/s^2)", "{:.2f}"),
+PHASE_COLUMNS = (("duration_s", "duration (s)", "{:.3f}"),
+                 ("peak_lin_acc", "peak lin (m/s^2)", "{:.2f}"),
                  ("peak_ang_acc", "peak ang (rad/s^2)", "{:.2f}"),
                  ("compression", "compression (m)", "{:.3f}"),
                  ("max_attitude", "max roll or pitch (deg)", "{:.2f}"))
@@ -354,7 +355,8 @@ def scorings(args, runs: dict) -> dict:
         digest = hashlib.sha256(best.read_bytes()).hexdigest()[:16]
         for sc, n in args.episodes.items():
             cfg, over = eval_config(meaning, sc, n, best)
-            todo[name, sc] = (over, args.runs / "evals" / f"{name}_{sc}_{config_hash(cfg)}_{digest}")
+            key = f"{name}_{sc}_{config_hash(cfg)}_{digest}"
+            todo[name, sc] = (over, args.runs / "evals" / key)
     for b in BASELINES:
         for sc, n in args.episodes.items():
             cfg, over = eval_config([], sc, n, None, policy=b)
@@ -505,7 +507,8 @@ def phases(args, groups: dict, evals: dict, control_dt: float) -> dict:
                         continue
                     per["duration_s"].append(steps[reached].mean() * control_dt)
                     for c, _, _ in PHASE_COLUMNS[1:]:
-                        per[c].append(np.mean([e[f"phase/{ph}/{c}"] for e, r in zip(eps, reached) if r]))
+                        per[c].append(np.mean([e[f"phase/{ph}/{c}"]
+                                               for e, r in zip(eps, reached) if r]))
                 out[policy][sc][ph] = {c: _mean_std(v) for c, v in per.items() if v}
     return out
 
@@ -604,7 +607,8 @@ def markdown(args, report: dict, command: str, limits) -> str:
         md += [f"### {sc} ({n} episodes)\n", head]
         for b in BASELINES:
             s = report["baselines"][b][sc]
-            md.append(f"| {b} | - | " + " | ".join(fmt.format(s[k]) for k, _, _, _, _, fmt in METRICS) + " |")
+            md.append(f"| {b} | - | "
+                      + " | ".join(fmt.format(s[k]) for k, _, _, _, _, fmt in METRICS) + " |")
         for arm, per in report["arms"].items():
             seeds = per[sc][METRICS[0][0]]["n"]
             md.append(f"| {arm} | {seeds} | "
@@ -668,14 +672,17 @@ def wandb_summary(args, report: dict, out: Path, wandb_cfg) -> None:
             for k in keys:
                 c = per[sc][k]
                 pairs.add_data(sc, arm, k, c["diff"], c["low"], c["high"], c["verdict"])
-    ph = wandb.Table(columns=["scenario", "policy", "phase", "reached", *(c for c, _, _ in PHASE_COLUMNS)])
+    ph = wandb.Table(columns=["scenario", "policy", "phase", "reached",
+                              *(c for c, _, _ in PHASE_COLUMNS)])
     for policy, per in report["phases"].items():
         for sc, phases_ in per.items():
             for name, cells in phases_.items():
                 ph.add_data(sc, policy, name, cells["reached"]["mean"],
-                            *(cells[c]["mean"] if c in cells else None for c, _, _ in PHASE_COLUMNS))
+                            *(cells[c]["mean"] if c in cells else None
+                              for c, _, _ in PHASE_COLUMNS))
     run = wandb.init(project=wandb_cfg.project, entity=wandb_cfg.entity, mode=wandb_cfg.mode,
-                     dir=str(d), group=wandb_cfg.group or args.name, job_type="report", name=f"{args.name}-report",
+                     dir=str(d), group=wandb_cfg.group or args.name, job_type="report",
+                     name=f"{args.name}-report",
                      tags=["report", *args.arms], reinit="finish_previous",
                      config={"study": report["study"], "episodes_hash": report["episodes_hash"]})
     run.log({"arms": arms, "paired": pairs, "phases": ph,
@@ -706,7 +713,8 @@ def report(args, runs: dict, evals: dict, command: str) -> dict:
               "study": identity(args), "reference": REFERENCE,
               "complete": len(finished) == len(runs),
               "missing": sorted(set(runs) - finished),
-              "limits": {"lin_acc": float(limits.lin_acc.limit), "ang_acc": float(limits.ang_acc.limit)},
+              "limits": {"lin_acc": float(limits.lin_acc.limit),
+                         "ang_acc": float(limits.ang_acc.limit)},
               "episodes_hash": hashes, "runs": data["runs"], "baselines": data["baselines"],
               "arms": per_arm(args, arms, evals, limits),
               "paired": paired(args, arms, evals, limits),

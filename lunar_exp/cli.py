@@ -90,7 +90,7 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
     try:
         values = [[f"{o.get_key_element()}={v}" for v in swept(o)]
                   if o.is_sweep_override() else [o.input_line] for o in parsed]
-    except Exception:  # noqa: BLE001 - interval() sweeps, and glob() of a key, expand only inside Hydra
+    except Exception:  # noqa: BLE001 - interval() and a key's glob() expand only inside Hydra
         return []
     base = [v[0] for v in values]
     jobs = [base]

@@ -147,7 +147,8 @@ class Run:
         for k, link in enumerate(self.chain()):
             p = link.attempt / "checkpoints" / "best.pt"
             h = header(p) if p.is_file() else None
-            if h and h["eval_return"] is not None and (link.until is None or h["frames"] <= link.until):
+            kept = h is not None and (link.until is None or h["frames"] <= link.until)
+            if kept and h["eval_return"] is not None:
                 found.append((h["eval_return"], k, p))
         return max(found)[2] if found else None
 

@@ -3,7 +3,6 @@ continue where they stopped, every policy is scored on the same hashed test epis
 paired comparison and its verdicts, the refusals; at the end a tiny two-arm study run for real,
 killed, continued, run again, and read back from its files and its wandb runs."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -72,8 +71,8 @@ def test_a_run_continues_only_from_its_own_kept_history(tmp_path):
     folder = tmp_path / "no_dr-s1"
     a1 = attempt(folder, "a1", [(512, 1.0), (1024, 2.0), (1536, 3.0)],
                  {"iter_000002.pt": (1024, None), "best.pt": (1536, 9.0)})
-    a2 = attempt(folder, "a2", [(1536, 1.0), (2048, 2.0)],
-                 {"final.pt": (2048, None)}, resume=a1 / "checkpoints" / "iter_000002.pt")
+    attempt(folder, "a2", [(1536, 1.0), (2048, 2.0)],
+            {"final.pt": (2048, None)}, resume=a1 / "checkpoints" / "iter_000002.pt")
     run = study.inspect(folder)
     assert [r["frames"] for r in run.rows()] == [512, 1024, 1536, 2048]
     assert run.best() is None           # a1's best.pt came after the cut; a2 beat nothing
@@ -217,7 +216,8 @@ def test_the_study_never_writes_over_another_study_s_results(tmp_path, capsys):
     assert e.value.code == 2 and "not this study's" in capsys.readouterr().err
     (out / "report.md").unlink()
     args = ablation.parse(base)
-    (out / "state.json").write_text(json.dumps({"study": {**ablation.identity(args), "seeds": [0, 1]}}))
+    other = {**ablation.identity(args), "seeds": [0, 1]}
+    (out / "state.json").write_text(json.dumps({"study": other}))
     with pytest.raises(SystemExit) as e:
         ablation.main(base)
     err = capsys.readouterr().err
@@ -245,7 +245,8 @@ def tiny_study(tmp_path_factory):
     first = subprocess.Popen(_wrapper(tmp), cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 240
-    while time.time() < deadline and not list((tmp / "runs").glob("*-s0/*/checkpoints/iter_000004.pt")):
+    while time.time() < deadline and \
+            not list((tmp / "runs").glob("*-s0/*/checkpoints/iter_000004.pt")):
         time.sleep(0.5)
     first.send_signal(signal.SIGTERM)
     out1 = first.communicate(timeout=240)[0]
@@ -274,7 +275,8 @@ def test_a_stopped_study_continues_and_a_finished_one_trains_nothing(tiny_study)
         chain = r.chain()
         assert chain[0].attempt == r.attempts[0] and chain[0].until > 0
         frames = [row["frames"] for row in r.rows()]
-        assert frames == sorted(frames) and frames[-1] == 4096      # a stop logs its evaluation at its frames
+        # non-decreasing: a stop logs its evaluation at the frames of its last update
+        assert frames == sorted(frames) and frames[-1] == 4096
     state = json.loads((tmp / "out" / "state.json").read_text())
     assert {n: s["state"] for n, s in state["runs"].items()} == {"full-s0": "finished",
                                                                  "no_peak-s0": "finished"}
@@ -284,7 +286,8 @@ def test_a_stopped_study_continues_and_a_finished_one_trains_nothing(tiny_study)
     third = tiny_study["third"]
     assert "all 2 runs finished; nothing to train" in third.stdout
     assert "lunar_exp.train" not in third.stdout + third.stderr
-    assert sorted(p.relative_to(tmp) for p in (tmp / "runs").glob("*-s0/*")) == tiny_study["attempts"]
+    now = sorted(p.relative_to(tmp) for p in (tmp / "runs").glob("*-s0/*"))
+    assert now == tiny_study["attempts"]
     for f, before in tiny_study["report1"].items():
         after = (tmp / "out" / f).read_text()
         if f.endswith(".json"):

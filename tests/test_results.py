@@ -217,7 +217,8 @@ def test_the_readme_block_is_rewritten_between_its_markers():
 # ------------------------------------------------------------------ the ablation table
 
 def _ablation_report(status="current"):
-    cell = lambda v: {"mean": v, "std": 0.0, "n": 2, "per_seed": {"a-s0": v, "a-s1": v}}  # noqa: E731
+    cell = lambda v: {"mean": v, "std": 0.0, "n": 2,                              # noqa: E731
+                      "per_seed": {"a-s0": v, "a-s1": v}}
     metrics = lambda v: {"success": cell(1.0), "median_peak_lin": cell(v)}              # noqa: E731
     return {"provenance": {"status": status, "revision": "abc1234"},
             "study": {"episodes": {"random": 256, "tc3": 64}}, "reference": "full",

@@ -62,7 +62,8 @@ class EpisodeMetrics:
         self.run = {k: np.full(num_envs, start) for k, (_, _, start) in _RUNNING.items()}
         # per phase: steps, peak lin, peak ang, the compression at its last step, max attitude
         self.phases = {k: np.zeros((num_envs, len(PHASES))) for k in
-                       ("steps", "peak_lin_acc", "peak_ang_acc", "compression_at_end", "max_attitude")}
+                       ("steps", "peak_lin_acc", "peak_ang_acc", "compression_at_end",
+                        "max_attitude")}
 
     def _clear(self, rows):
         for v in (self.ret, self.length, self.sum_lin, self.sum_ang, *self.terms.values(),
@@ -105,7 +106,8 @@ class EpisodeMetrics:
         p = self.phases
         p["steps"][rows, k] += 1
         for name in ("peak_lin_acc", "peak_ang_acc"):
-            p[name][rows, k] = np.maximum(p[name][rows, k], diag[name.replace("peak", "step")][:, t])
+            step = diag[name.replace("peak", "step")][:, t]      # step_lin_acc, step_ang_acc
+            p[name][rows, k] = np.maximum(p[name][rows, k], step)
         p["compression_at_end"][rows, k] = diag["compression"][:, t]
         attitude = np.maximum(np.abs(diag["roll"][:, t]), np.abs(diag["pitch"][:, t]))
         p["max_attitude"][rows, k] = np.maximum(p["max_attitude"][rows, k], attitude)
@@ -147,7 +149,8 @@ def peak_summary(episodes: list[dict], limits) -> dict:
     return {"success": float(v["success"].mean()),
             "median_peak_lin": float(np.median(v["peak_lin_acc"])),
             "median_peak_ang": float(np.median(v["peak_ang_acc"])),
-            "lin_within": float(v["lin_within"].mean()), "ang_within": float(v["ang_within"].mean())}
+            "lin_within": float(v["lin_within"].mean()),
+            "ang_within": float(v["ang_within"].mean())}
 
 
 def summarize(episodes: list[dict]) -> dict:
