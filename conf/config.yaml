@@ -77,8 +77,10 @@ hydra:
       Examples
         python -m lunar_exp.train reward=paper env.slope=8
         python -m lunar_exp.train +experiment=smoke              # the pipeline in seconds
-        python -m lunar_exp.train variant=world_frame seed=1     # an ablation arm
-        python -m lunar_exp.train -m reward=no_peak,no_barrier seed=0,1,2 hydra/launcher=joblib
+        python -m lunar_exp.train +ablation=world_frame seed=1   # an arm of the ablation study
+        python -m lunar_exp.train -m '+ablation=glob(*)' seed=0,1,2 hydra/launcher=joblib
+                                                     # the study (python -m experiments.ablation:
+                                                     # resumable, scored, reported)
         python -m lunar_exp.train resume=outputs/.../checkpoints/last.pt
         python -m lunar_exp.train --cfg job                       # print the composed config
 
