@@ -1,6 +1,7 @@
 """What wandb wrote, read back from an offline run's own files (no server): the records of
 its .wandb file and the tables it saved (test_wandb, test_ablation_study)."""
 import json
+import time
 from pathlib import Path
 
 
@@ -35,17 +36,26 @@ def offline_runs(run_dir: Path) -> list[Path]:
     return sorted((Path(run_dir) / "wandb").glob("offline-run-*"))
 
 
-def records(offline: Path, kind: str) -> list:
-    """The records of one type ("run", "history", ...) of an offline run."""
+def records(offline: Path, kind: str, timeout: float = 60.0) -> list:
+    """The records of one type ("run", "history", ...) of an offline run, once the run's
+    exit record is in its file: wandb's service writes the file on its own, and may still be
+    writing it when run.finish() has returned."""
     from wandb.proto import wandb_internal_pb2 as pb
 
-    out = []
-    for data in wandb_records(next(Path(offline).glob("run-*.wandb"))):
-        rec = pb.Record()
-        rec.ParseFromString(data)
-        if rec.WhichOneof("record_type") == kind:
-            out.append(getattr(rec, kind))
-    return out
+    deadline = time.time() + timeout
+    while True:
+        recs = []
+        try:
+            for data in wandb_records(next(Path(offline).glob("run-*.wandb"))):
+                rec = pb.Record()
+                rec.ParseFromString(data)
+                recs.append(rec)
+        except Exception:  # noqa: BLE001 - a record being written: read again
+            recs = []
+        done = any(r.WhichOneof("record_type") == "exit" for r in recs)
+        if done or time.time() > deadline:
+            return [getattr(r, kind) for r in recs if r.WhichOneof("record_type") == kind]
+        time.sleep(0.2)
 
 
 def run_record(run_dir: Path):
