@@ -2,7 +2,7 @@
 line's overrides, so that a malformed one is refused in one line (exit 2) before any run dir
 is created or any simulation starts. Hydra's own errors (an unknown option, bad override
 syntax) would otherwise exit 1 over several lines with a hint to set HYDRA_FULL_ERROR. A sweep
-(-m) is checked job by job: each swept value once, the other overrides at their first value."""
+(-m) is checked whole: every job, as Hydra's basic sweeper expands it (glob() included)."""
 from __future__ import annotations
 
 import sys
@@ -14,7 +14,6 @@ _LEAVE_TO_HYDRA = ("-h", "--help", "--hydra-help", "-sc", "--shell-completion", 
                    "-r", "--run", "--experimental-rerun")
 # Hydra flags that take a value in the next argument.
 _WITH_VALUE = ("-c", "--cfg", "-p", "--package", "-i", "--info")
-MAX_CHECKED_JOBS = 64
 # Keys a config no longer has -> what took their place (a `+key=` would otherwise be accepted
 # and then ignored).
 RENAMED = {"algo.frames_per_batch": "algo.rollout_length (steps per env per update; frames per "
@@ -69,35 +68,48 @@ def _overrides(argv) -> list[str] | None:
     return out
 
 
-def _jobs(overrides: list[str]) -> list[list[str]]:
-    """One override list per job to check: the first value of every sweep, then each other
-    value of each sweep on its own."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    from hydra.core.override_parser.types import Glob
+def _config_loader():
+    """A config loader of conf/: what glob() sweeps list a group's options with."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
 
     from lunar_exp.config import CONF_DIR
 
-    def swept(o) -> list[str]:
-        if isinstance(o.value(), Glob):            # glob() of a group: over its option files
-            group = CONF_DIR / o.key_or_group
-            if not group.is_dir():
-                raise ValueError("not a group")
-            return o.value().filter(sorted(p.stem for p in group.glob("*.yaml")))
-        return list(o.sweep_string_iterator())
+    return ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
 
-    parsed = OverridesParser.create().parse_overrides(overrides)
-    try:
-        values = [[f"{o.get_key_element()}={v}" for v in swept(o)]
-                  if o.is_sweep_override() else [o.input_line] for o in parsed]
-    except Exception:  # noqa: BLE001 - interval() and a key's glob() expand only inside Hydra
-        return []
-    base = [v[0] for v in values]
-    jobs = [base]
-    for i, vs in enumerate(values):
-        for v in vs[1:]:
-            jobs.append(base[:i] + [v] + base[i + 1:])
-    return jobs[:MAX_CHECKED_JOBS]
+
+def _jobs(overrides: list[str], multirun: bool = True) -> list[list[str]]:
+    """The override list of every job Hydra would run: the one job, or with -m every job of
+    the sweep, expanded by Hydra's basic sweeper itself (the same jobs, in its order)."""
+    import math
+
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from lunar_exp.validate import MAX_SWEEP_JOBS
+
+    parsed = OverridesParser.create(config_loader=_config_loader()).parse_overrides(overrides)
+    sweeps = [o for o in parsed if o.is_sweep_override()]
+    if not multirun:
+        if sweeps:
+            refuse(f"{sweeps[0].input_line}: a sweep; add -m (--multirun) to run one job per value")
+        return [list(overrides)]
+    sizes = {}
+    for o in sweeps:
+        if not o.is_discrete_sweep():
+            refuse(f"{o.input_line}: Hydra's basic sweeper cannot expand an interval(); list "
+                   "the values (a,b,c) or use range(start,stop,step)")
+        n = sum(1 for _ in o.sweep_string_iterator())
+        if n == 0:
+            refuse(f"{o.input_line}: expands to no value" + (
+                f" (glob() matches options of a config group: none of {o.key_or_group} matches)"
+                if o.value_type.name == "GLOB_CHOICE_SWEEP" else ""))
+        sizes[o.get_key_element()] = n          # a key swept twice: the later sweep, as Hydra
+    count = math.prod(sizes.values())
+    if count > MAX_SWEEP_JOBS:
+        refuse(f"{' '.join(o.input_line for o in sweeps)}: {count} jobs; at most "
+               f"{MAX_SWEEP_JOBS} in one sweep")
+    return BasicSweeper.split_arguments(parsed, None)[0]
 
 
 def _check_run_dir(argv) -> None:
@@ -114,6 +126,43 @@ def _check_run_dir(argv) -> None:
                            "dir (resume=PATH continues a run into a new one)")
 
 
+def _check_writable(config_name: str, argv, multirun: bool) -> None:
+    """The dir Hydra will make for the run (hydra.run.dir, or with -m hydra.sweep.dir: the
+    command line's or the config's, up to its first ${...}) can be made: a probe dir is made
+    and removed in its nearest existing parent, so a read-only or full filesystem, a path
+    under a file or under /proc is refused here, before Hydra writes anything."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from lunar_exp.config import CONF_DIR
+
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    given = [a.split("=", 1)[1] for a in argv if a.startswith(key + "=")]
+    template = given[-1] if given else \
+        OmegaConf.select(OmegaConf.load(CONF_DIR / f"{config_name}.yaml"), key, default="")
+    target = Path(str(template).split("${")[0] or ".")
+    parent = target
+    while not os.path.lexists(parent) and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        refuse(f"{key}={template}: {parent} is a file, not a directory")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".lunar_exp-probe-", dir=parent))
+    except OSError as e:
+        refuse(f"{key}={template}: cannot make a run dir in {parent} ({e.strerror})")
+
+
+def ignore_file_size_signal() -> None:
+    """A write past a file-size limit (ulimit -f) fails with EFBIG, reported in one line like
+    any failed write, instead of SIGXFSZ killing the process with a core dump."""
+    import signal
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
 def expand_video_flag(argv) -> list[str]:
     """`video=true|false` -> `video.enabled=...`: video is a config group of settings
     (conf/video), whose value Hydra would otherwise read as an option name, and refuse."""
@@ -126,9 +175,10 @@ def expand_video_flag(argv) -> list[str]:
     return out
 
 
-def precheck(config_name: str, argv=None, extra=None) -> None:
-    """Exit 2 with one line unless the overrides in argv compose and validate. `extra`: a
-    further check of the composed config (raising ConfigError)."""
+def precheck(config_name: str, argv=None, extra=None, run_dir: bool = True) -> None:
+    """Exit 2 with one line unless the overrides in argv compose and validate (and, with
+    run_dir, Hydra can make the run dir). `extra`: a further check of the composed config
+    (raising ConfigError)."""
     from lunar_exp.config import compose
     from lunar_exp.validate import ConfigError, validate
 
@@ -136,6 +186,7 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
     overrides = _overrides(argv)
     if overrides is None:
         return
+    multirun = any(a in ("-m", "--multirun") for a in argv)
     if config_name == "config":
         _check_run_dir(argv)
     for a in overrides:
@@ -145,10 +196,10 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
         if a.lstrip("+") in MOVED:
             refuse(f"{a}: no longer a reward option; use {MOVED[a.lstrip('+')]}")
     try:
-        jobs = _jobs(overrides)
+        jobs = _jobs(overrides, multirun)
     except Exception as e:  # noqa: BLE001 - override syntax
         refuse(_one_line(e))
-    for job in jobs:
+    for job in jobs:               # every job (compose() composes each set of groups once)
         try:
             cfg = compose(job, config_name=config_name)
         except Exception as e:  # noqa: BLE001 - every composition failure is the user's input
@@ -158,4 +209,6 @@ def precheck(config_name: str, argv=None, extra=None) -> None:
             if extra is not None:
                 extra(cfg)
         except ConfigError as e:
-            refuse(str(e))
+            refuse(str(e) if len(jobs) == 1 else f"{str(e)} (sweep job {' '.join(job)})")
+    if run_dir:
+        _check_writable(config_name, argv, multirun)

@@ -16,10 +16,10 @@ from omegaconf import DictConfig
 
 from lunar_exp import jsonio
 from lunar_exp.config import CONF_DIR
-from lunar_exp.rundir import new_path, write_new
-from lunar_exp.validate import ConfigError, check_checkpoint, validate
+from lunar_exp.rundir import WriteError, new_path, write_new
+from lunar_exp.validate import (EVAL_BATCH, MAX_EVAL_EPISODES, ConfigError, check_checkpoint,
+                                 check_memory, validate)
 
-MAX_BATCH = 64
 BASELINES = ("nominal", "impedance")     # policies that need no checkpoint
 
 
@@ -113,12 +113,12 @@ def evaluate(cfg, out_dir: Path) -> dict:
     own = policy_config(cfg)      # media() picks each policy's own (a compare may differ)
     policy, desc = load_policy(own)
     rand = scenario_randomization(cfg)
-    episodes, rounds = [], math.ceil(cfg.episodes / MAX_BATCH)
+    episodes, rounds = [], math.ceil(cfg.episodes / EVAL_BATCH)
     for r in range(rounds):
-        n = min(MAX_BATCH, cfg.episodes - r * MAX_BATCH)
+        n = min(EVAL_BATCH, cfg.episodes - r * EVAL_BATCH)
         # Episode i of an evaluation is stream i of (seed, "eval"), whatever the round size.
         env = make_env(own, n, seed=cfg.seed, randomization=rand, purpose="eval",
-                       first_stream=r * MAX_BATCH)
+                       first_stream=r * EVAL_BATCH)
         episodes += evaluate_policy(env, policy, n, int(cfg.env.episode_steps))
         env.close()
     summary = summarize(episodes)
@@ -187,8 +187,11 @@ def check_policy(cfg) -> None:
 def check(cfg) -> None:
     """The evaluate-only keys (validate() checks the rest)."""
     check_policy(cfg)
-    if not isinstance(cfg.episodes, int) or not 1 <= cfg.episodes <= 100_000:
-        raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, 100000]")
+    if isinstance(cfg.episodes, bool) or not isinstance(cfg.episodes, int) or \
+            not 1 <= cfg.episodes <= MAX_EVAL_EPISODES:
+        raise ConfigError(f"episodes={cfg.episodes}: must be an integer in [1, {MAX_EVAL_EPISODES}]")
+    batch = min(cfg.episodes, EVAL_BATCH)        # what one round steps at once
+    check_memory(cfg, batch, episodes=batch, envs_key="episodes")
     if cfg.export is True and cfg.policy != "checkpoint":
         raise ConfigError(f"export=true: exports a checkpoint's actor; policy={cfg.policy} has none")
     if not isinstance(cfg.media, bool):
@@ -215,10 +218,11 @@ def check(cfg) -> None:
 
 def main() -> None:
     """The console entry point (lunar-evaluate, python -m lunar_exp.evaluate)."""
-    from lunar_exp.cli import expand_video_flag, precheck
+    from lunar_exp.cli import expand_video_flag, ignore_file_size_signal, precheck
 
     sys.argv[1:] = expand_video_flag(sys.argv[1:])
     precheck("evaluate", extra=check)
+    ignore_file_size_signal()
     _hydra_main()
 
 
@@ -230,7 +234,12 @@ def _hydra_main(cfg: DictConfig) -> None:
     except ConfigError as e:
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)
-    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+    try:
+        evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+    except WriteError as e:
+        print(f"evaluation stopped: cannot write {e}; what was written before is intact",
+              file=sys.stderr)
+        sys.exit(3)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """python -m lunar_exp.report RUN_DIR_OR_SWEEP_DIR... [--out DIR] [--include FILE.md ...]
                             [--baselines nominal,impedance]
 
-Reads local run dirs (no wandb server needed): each run's run_info.json (Hydra choices, seed),
-metrics.jsonl and summary.json. Writes report.md with the comparison table of the reward
+Reads local run dirs (no wandb server needed): each run's run_info.json (overrides, seed),
+metrics.jsonl and, for a run without recorded overrides, config.yaml; a file it cannot read
+is refused in one line naming it (exit 2). Writes report.md with the comparison table of the reward
 variants (mean +- std over seeds of the last evaluation), learning curves (PNG) and links to
 each run's evaluation videos (videos/), followed by any included Markdown (test-condition
 tables, phase analysis). With --baselines, the nominal posture and the classical controller
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lunar_exp import jsonio
+from lunar_exp.rundir import WriteError, atomic_write
 from lunar_exp.rl.logger import condition
 from lunar_exp.task.metrics import METRICS as EPISODE_METRICS
 
@@ -28,6 +31,10 @@ METRICS = [(f"eval/{k}", label, fmt) for k, label, fmt in EPISODE_METRICS if k i
     [("train/recent_return", "train return", "{:.1f}")]
 
 
+class ReportInputError(ValueError):
+    """A run dir's file the report cannot read; str(): one line naming the file (and line)."""
+
+
 def find_runs(paths) -> list[Path]:
     runs = []
     for p in map(Path, paths):
@@ -35,46 +42,141 @@ def find_runs(paths) -> list[Path]:
     return runs
 
 
-def _label(info: dict) -> str:
-    """What a run is a run of (rl/logger.condition), or for runs without recorded overrides
-    the reward choice."""
-    if "overrides" in info:
-        return condition(info["overrides"])
-    return info.get("choices", {}).get("reward", "unknown")
+# The keys of a metrics row the report reads, each a number or null (others, such as a video's
+# path, are not read).
+_NUMBERS = ("iteration", *(k for k, _, _ in METRICS), "eval/return", "eval/success_rate",
+            "eval/peak_lin_acc")
+
+
+def _number(v) -> bool:
+    return v is None or isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def read_rows(path: Path) -> list[dict]:
-    """The rows of a metrics.jsonl up to its last whole line; a corrupt or truncated line ends
-    the read with one warning naming the file and the line."""
+    """The rows of a metrics.jsonl. A last line without its newline that does not parse is a
+    write the run was killed in: the run is read up to it, with one warning naming the file and
+    the line. Any other line that is not a row (not UTF-8, not JSON, not an object, no
+    integer `frames`, a read metric that is not a number) is a ReportInputError naming the
+    file and the line."""
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ReportInputError(f"{path}: unreadable ({e.strerror})") from None
+    lines = data.split(b"\n")
     rows = []
-    with open(path) as f:
-        for n, line in enumerate(f, 1):
-            if not line.strip():
-                continue
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
+    for n, raw in enumerate(lines, 1):
+        if not raw.strip():
+            continue
+        try:
+            row = json.loads(raw.decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            if n == len(lines):             # no newline after it: killed mid-write
                 print(f"report: warning: {path}:{n}: unreadable line; the run is read up to "
                       f"line {n - 1}", file=sys.stderr)
                 break
+            why = "not UTF-8" if isinstance(e, UnicodeDecodeError) else "not JSON"
+            raise ReportInputError(f"{path}:{n}: {why}; every line must be a JSON object") from None
+        if not isinstance(row, dict):
+            raise ReportInputError(f"{path}:{n}: a JSON {type(row).__name__}, not an object "
+                                   "(a metrics row)")
+        frames = row.get("frames")
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 0:
+            raise ReportInputError(f"{path}:{n}: 'frames' is {frames!r}; every row needs its "
+                                   "frame count (an integer >= 0)")
+        for k in _NUMBERS:
+            if not _number(row.get(k)):
+                raise ReportInputError(f"{path}:{n}: {k!r} is {row[k]!r}; must be a number or "
+                                       "null")
+        rows.append(row)
     return rows
 
 
-def load_run(d: Path) -> dict | None:
+# run_info.json: key -> the types the report reads it as (every key optional).
+_INFO = {"seed": (int, type(None)), "overrides": list, "choices": dict,
+         "total_frames": (int, type(None)), "group": (str, type(None))}
+
+
+def read_info(d: Path) -> dict:
+    path = d / "run_info.json"
+    if not path.exists():
+        return {}
     try:
-        info = json.loads((d / "run_info.json").read_text()) if (d / "run_info.json").exists() else {}
-    except json.JSONDecodeError:
-        print(f"report: warning: {d / 'run_info.json'}: unreadable; run skipped", file=sys.stderr)
-        return None
+        info = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise ReportInputError(f"{path}: unreadable ({e.strerror})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ReportInputError(f"{path}: not a JSON object (UTF-8)") from None
+    if not isinstance(info, dict):
+        raise ReportInputError(f"{path}: a JSON {type(info).__name__}, not an object")
+    for k, kinds in _INFO.items():
+        if k in info and (isinstance(info[k], bool) or not isinstance(info[k], kinds)):
+            raise ReportInputError(f"{path}: {k!r} is {info[k]!r}, not a "
+                                   f"{getattr(kinds, '__name__', None) or kinds[0].__name__}")
+    if not all(isinstance(o, str) for o in info.get("overrides", [])):
+        raise ReportInputError(f"{path}: 'overrides' must be a list of strings")
+    return info
+
+
+def _recorded_config(d: Path) -> dict:
+    """The run's resolved config.yaml as flat {dotted key: value}, without the keys that do not
+    make a condition (rl/logger.NOT_A_CONDITION) and the frame budget (the report's own split);
+    {} without one."""
+    from omegaconf import OmegaConf
+
+    path = d / "config.yaml"
+    if not path.is_file():
+        return {}
+    try:
+        tree = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    except Exception as e:  # noqa: BLE001 - YAML or interpolation errors: the file is damaged
+        raise ReportInputError(f"{path}: unreadable ({str(e).splitlines()[0][:120]})") from None
+    if not isinstance(tree, dict):
+        raise ReportInputError(f"{path}: not a mapping")
+    flat = {}
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            if isinstance(v, dict) and v:
+                walk(v, f"{prefix}{k}.")
+            else:
+                flat[f"{prefix}{k}"] = v
+    walk(tree, "")
+    return {k: v for k, v in flat.items()
+            if k != "algo.total_frames" and condition([f"{k}=x"]) != "default"}
+
+
+def load_run(d: Path) -> dict | None:
+    info = read_info(d)
     rows = read_rows(d / "metrics.jsonl")
     if not rows:
         print(f"report: warning: {d / 'metrics.jsonl'}: no rows; run skipped", file=sys.stderr)
         return None
     # A condition is its overrides and its frame budget: unlike budgets never average.
     budget = info.get("total_frames", rows[-1].get("frames"))
-    return {"dir": d, "variant": _label(info), "budget": budget, "seed": info.get("seed"),
-            "rows": rows,
+    # A run without recorded overrides (train.run() from Python) is told apart by its config.
+    label = condition(info["overrides"]) if "overrides" in info else \
+        info.get("choices", {}).get("reward", "unknown")
+    return {"dir": d, "variant": label, "budget": budget, "seed": info.get("seed"),
+            "config": None if "overrides" in info else _recorded_config(d), "rows": rows,
             "last_eval": next((r for r in reversed(rows) if r.get("eval/return") is not None), {})}
+
+
+def _split_unrecorded(runs) -> None:
+    """Runs without recorded overrides that share a label but not their config get the keys
+    their configs differ in added to it: `unknown (env.slope=0)`, `unknown (env.slope=8)`, never
+    one average of both."""
+    by = defaultdict(list)
+    for r in runs:
+        if r["config"] is not None:
+            by[r["variant"]].append(r)
+    for label, rs in by.items():
+        keys = sorted({k for r in rs for k in r["config"]}
+                      - {k for k in rs[0]["config"]
+                         if all(r["config"].get(k, object()) == rs[0]["config"][k] for r in rs)})
+        if keys:
+            for r in rs:
+                r["variant"] = f"{label} (" + " ".join(
+                    f"{k}={r['config'].get(k)}" for k in keys) + ")"
 
 
 def _by_condition(runs) -> dict:
@@ -184,8 +286,6 @@ def curves(runs, png: Path):
 def video_links(runs, out: Path) -> str:
     """Links (relative to the report) to each run's evaluation videos (run_dir/videos/, written
     every eval.video_every evaluations), newest last; empty when no run has any."""
-    import os
-
     lines = []
     for r in runs:
         videos = sorted((r["dir"] / "videos").glob("*.mp4"))
@@ -221,30 +321,48 @@ def main(argv=None):
     for path in args.paths:
         if not Path(path).is_dir():
             _refuse(f"{path}: no such directory")
-    runs = [r for r in map(load_run, find_runs(args.paths)) if r is not None]
-    if not runs:
-        _refuse(f"no run dirs (with metrics.jsonl) under {', '.join(args.paths)}")
     for inc in args.include:
         if not Path(inc).is_file():
             _refuse(f"--include {inc}: no such file")
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        _refuse(f"--out {out}: a file, not a directory")
+    above = next((p for p in out.parents if p.exists()), None)
+    if above is not None and not above.is_dir():
+        _refuse(f"--out {out}: under {above}, a file")
     if (out / "report.md").exists():
         _refuse(f"--out {out}: already holds a report; choose another directory")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        runs = [r for r in map(load_run, find_runs(args.paths)) if r is not None]
+    except ReportInputError as e:
+        _refuse(str(e))
+    if not runs:
+        _refuse(f"no run dirs (with metrics.jsonl) under {', '.join(args.paths)}")
+    _split_unrecorded(runs)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        _refuse(f"--out {out}: cannot make it ({e.strerror})")
     table, data = comparison(runs)
     if baselines:
         rows, base = baseline_rows(runs, baselines)
         table += "\n".join(rows) + "\n"
         data.update(base)
     curves(runs, out / "learning_curves.png")
-    md = [f"# {args.title}\n", f"{len(runs)} runs from {', '.join(map(str, args.paths))}; "
+    # The inputs as seen from the report's dir: no absolute path of this machine in report.md.
+    sources = ", ".join(os.path.relpath(Path(p).resolve(), out.resolve()) for p in args.paths)
+    md = [f"# {args.title}\n", f"{len(runs)} runs from {sources}; "
           "each cell is the mean +- std over seeds of the run's last evaluation.\n", table,
           "![learning curves](learning_curves.png)\n"]
     md.append(video_links(runs, out))
     for inc in args.include:
         md.append(Path(inc).read_text())
-    (out / "report.md").write_text("\n".join(md))
-    (out / "report.json").write_text(jsonio.dumps(data, indent=2))
+    try:
+        atomic_write(out / "report.md", "\n".join(md))
+        atomic_write(out / "report.json", jsonio.dumps(data, indent=2))
+    except WriteError as e:
+        print(f"report: cannot write {e}", file=sys.stderr)
+        sys.exit(3)
     print("\n".join(md[:3]))
     return out
 

@@ -2,17 +2,30 @@
 
 `RunDirLock` holds an exclusive flock on RUN_DIR/.lock for the life of a run: a second
 process refuses the dir in one line. The kernel releases the lock when its process dies, so a
-crashed run never leaves a stale lock. Writes go to a temp file renamed into place; a killed
-checkpoint write leaves `NAME.pt.XXXX.tmp`, which `clean_partial` removes once no process
-holds the dir. `new_path` / `write_new` pick name.1.ext, name.2.ext, ... rather than overwrite
-an earlier result."""
+crashed run never leaves a stale lock. Writes go to a temp file renamed into place
+(`atomic_write`); one the filesystem refuses (full, read-only, a file-size limit) raises
+`WriteError` naming the file and leaves the previous file as it was; a killed checkpoint write
+leaves `NAME.pt.XXXX.tmp`, which `clean_partial` removes once no process holds the dir.
+`new_path` / `write_new` pick name.1.ext, name.2.ext, ... rather than overwrite an earlier
+result."""
 from __future__ import annotations
 
 import fcntl
 import os
+import secrets
 from pathlib import Path
 
 LOCK = ".lock"
+
+
+class WriteError(OSError):
+    """A file could not be written; str(): one line, the file and the system's reason."""
+
+    def __init__(self, path, error: OSError):
+        super().__init__(error.errno, error.strerror or str(error), str(path))
+
+    def __str__(self):
+        return f"{self.filename}: {self.strerror}"
 
 
 class RunDirBusy(RuntimeError):
@@ -25,8 +38,11 @@ class RunDirLock:
         self._fd = None
 
     def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as e:                   # the run dir cannot be made or written
+            raise WriteError(e.filename or self.path, e) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -34,8 +50,12 @@ class RunDirLock:
             os.close(fd)
             raise RunDirBusy(f"{self.path.parent}: another process (pid {holder}) is writing "
                              "this run dir") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode())
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode())
+        except OSError as e:
+            os.close(fd)
+            raise WriteError(self.path, e) from None
         self._fd = fd
         return self
 
@@ -66,6 +86,31 @@ def clean_partial(checkpoints_dir) -> list[Path]:
         return []
 
 
+def atomic_write(path, data: bytes | str) -> Path:
+    """data into path through a temp file beside it (NAME.XXXX.tmp, created with the mode
+    every other output has: 0666 less the umask) that is renamed into place once whole: a
+    failed write (WriteError) leaves the previous file intact and no temp file."""
+    path = Path(path)
+    data = data.encode() if isinstance(data, str) else data
+    tmp = path.with_name(f"{path.name}.{secrets.token_hex(4)}.tmp")
+    fd = None
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+        os.close(fd)
+        fd = None
+        os.replace(tmp, path)
+    except OSError as e:
+        if fd is not None:
+            os.close(fd)
+        tmp.unlink(missing_ok=True)
+        raise WriteError(path, e) from None
+    return path
+
+
 def new_path(path) -> Path:
     """path, or name.1.ext, name.2.ext, ... : the first that does not exist (an earlier result
     is never overwritten)."""
@@ -78,9 +123,5 @@ def new_path(path) -> Path:
 
 
 def write_new(path, text: str) -> Path:
-    """Write text to new_path(path) through a temp file renamed into place."""
-    p = new_path(path)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(p)
-    return p
+    """Write text to new_path(path) (atomic_write)."""
+    return atomic_write(new_path(path), text)

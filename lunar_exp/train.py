@@ -13,6 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from lunar_exp import jsonio
 from lunar_exp.config import CONF_DIR
+from lunar_exp.rundir import WriteError, atomic_write
 from lunar_exp.validate import ConfigError, validate
 
 
@@ -41,14 +42,14 @@ def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict
         if (run_dir / old).exists():
             raise ConfigError(f"hydra.run.dir={run_dir}: already holds a run ({old}); choose "
                               "a new run dir (resume=PATH continues a run into a new one)")
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    atomic_write(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     # What the report groups runs by: every override but the seed, the Hydra choices
     # (reward variant, ...) and the sweep.
     info = {"choices": choices or {}, "group": group, "seed": cfg.seed,
             "total_frames": int(cfg.algo.total_frames)}
     if overrides is not None:              # the command line's (programmatic runs have none)
         info["overrides"] = list(overrides)
-    (run_dir / "run_info.json").write_text(jsonio.dumps(info, indent=2))
+    atomic_write(run_dir / "run_info.json", jsonio.dumps(info, indent=2))
     presets = [o for g in PRESET_GROUPS if (choices or {}).get(g)
                for o in [f"{g}={choices[g]}", *preset_overrides(g, choices[g])]]
     logger = RunLogger(cfg, run_dir, choices=choices, group=group, overrides=overrides,
@@ -58,7 +59,7 @@ def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict
         logger.summary(summary)
     finally:
         logger.close()
-    (run_dir / "summary.json").write_text(jsonio.dumps(summary, indent=2))
+    atomic_write(run_dir / "summary.json", jsonio.dumps(summary, indent=2))
     return summary
 
 
@@ -91,9 +92,10 @@ def _sweep_group() -> tuple[dict, str | None, list[str]]:
 
 def main() -> None:
     """The console entry point (lunar-train, python -m lunar_exp.train)."""
-    from lunar_exp.cli import precheck
+    from lunar_exp.cli import ignore_file_size_signal, precheck
 
     precheck("config")
+    ignore_file_size_signal()
     _hydra_main()
 
 
@@ -118,6 +120,11 @@ def _hydra_main(cfg: DictConfig) -> None:
             sys.exit(2)
     except TrainingDiverged as e:
         print(f"training stopped: {e}; the checkpoints hold the last finite networks",
+              file=sys.stderr)
+        if not sweep:
+            sys.exit(3)
+    except WriteError as e:
+        print(f"training stopped: cannot write {e}; what was written before is intact",
               file=sys.stderr)
         if not sweep:
             sys.exit(3)

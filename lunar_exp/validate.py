@@ -9,7 +9,6 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from lunar_exp.config import ConfigError, check_number as _num
 from lunar_exp.envs.factory import PERIODIC_STREAMS, periodic_stream
-from lunar_exp.rl.algorithms.base import MAX_ENVS
 from lunar_exp.seeding import MAX_SEED
 from lunar_exp.sim import episode as E
 from lunar_exp.task.rewards import RewardFunction
@@ -202,13 +201,99 @@ def check_checkpoint(path, cfg, key: str) -> None:
                                   f"{ck['config']['algo'].get(k)}, this config has {mine}")
 
 
-# Upper bounds where a value would exhaust memory or time before anything useful happens.
+# Upper bounds, all here: past them a value would exhaust memory or time before anything
+# useful happens (or is a typo no experiment means).
 MAX_PROTRUSIONS = 400          # arena geoms (stack-facts measured 40-400)
 MAX_MASS = 10_000.0            # kg: 30x the paper's heaviest robot (a typo, not a lander)
+MAX_GRAVITY = 30.0             # m/s^2: 3 g, above any surface a lander meets (Earth 9.81); 1e300
+                               # stalls the solver (no progress in minutes)
+MAX_SUBSTEPS = 200             # physics steps per control step (the paper's: 10): each costs a
+                               # whole MuJoCo step, and 1e-7 s steps (200,000 of them) never end
+MAX_ENVS = 4096                # parallel envs / evaluation episodes in one batch
+EVAL_BATCH = 64                # episodes lunar_exp.evaluate steps at once (more run in rounds)
+MAX_EVAL_EPISODES = 100_000    # episodes of one lunar_exp.evaluate run
+MAX_HIDDEN = 8192              # units per hidden layer
+MAX_THREADS = 256              # torch and MuJoCo threads (threads, algo.collect_threads)
 DEVICES = ("auto", "cpu", "cuda")
 MAX_VIDEO_PX = 3840           # px of one picture's side (4K)
 MAX_VIDEO_EPISODES = 64
 MAX_GRID_LINES = 400          # per direction, drawn every frame
+MAX_SWEEP_JOBS = 10_000        # jobs of one -m sweep (each a training run and a run dir)
+# Memory: what a run would hold, estimated from the config before anything is allocated
+# (run_memory), is refused above MAX_MEMORY, so that a size typo fails in one line instead of
+# as a MemoryError (or the OOM killer) minutes in.
+MAX_MEMORY = 16 * 2**30        # bytes per run: the 2-core machines hold 24 GiB, the GPU node 128
+ENV_BYTES = {"batched": 0.3 * 2**20,     # resident memory per env (measured: 0.26 MiB, a model
+             "composer": 3.5 * 2**20}    # copy and its buffers; 3.2 MiB, a composer env)
+BATCH_FACTOR = 6               # a PPO run's peak memory grew by 5.8x its batch's buffers (the
+                               # batch, GAE's outputs, minibatches: smoke, 8 envs x 4096 steps)
+ROLLOUT_FACTOR = 1.5           # an evaluation rollout: its buffers and their tensors (measured 1.3)
+
+
+def run_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str | None = None):
+    """The memory a run would need, by what sets it: [(key, bytes, how)]. envs: the envs it
+    builds; batch: those collecting the batches it trains on (algo.rollout_length steps);
+    episodes: those stepping whole evaluation episodes at once (env.episode_steps)."""
+    from lunar_exp.rl.collect import step_bytes
+    from lunar_exp.task.action import action_size
+    from lunar_exp.task.observations import layout_of
+
+    per_step = step_bytes(layout_of(cfg.task.observation).size,
+                          len(RewardFunction(cfg.reward, cfg.env.control_timestep).terms),
+                          action_size(cfg))
+    parts = [("envs", envs * ENV_BYTES[backend or cfg.env.backend], f"{envs} envs")]
+    if batch:
+        T = int(cfg.algo.rollout_length)
+        parts.append(("algo.rollout_length", BATCH_FACTOR * batch * T * per_step,
+                      f"batches of {batch} envs x {T} steps x {per_step} bytes, "
+                      f"{BATCH_FACTOR}x over the update"))
+    if episodes:
+        T = int(cfg.env.episode_steps)
+        parts.append(("env.episode_steps", ROLLOUT_FACTOR * episodes * T * per_step,
+                      f"evaluation rollouts of {episodes} envs x {T} steps x {per_step} bytes"))
+    return parts
+
+
+def check_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str | None = None,
+                 envs_key: str = "algo.num_envs") -> None:
+    """Refuse a run whose run_memory exceeds MAX_MEMORY, naming the key of its largest part
+    (envs_key for the envs themselves)."""
+    parts = run_memory(cfg, envs, batch, episodes, backend)
+    need = sum(p[1] for p in parts)
+    if need > MAX_MEMORY:
+        key, _, how = max(parts, key=lambda p: p[1])
+        key = envs_key if key == "envs" else key
+        value = OmegaConf.select(cfg, key, default=envs)
+        raise ConfigError(f"{key}={value}: the run would need about {need / 2**30:.1f} GiB "
+                          f"({how}); at most {MAX_MEMORY / 2**30:.0f} GiB")
+
+
+def check_sizes(cfg) -> None:
+    """Upper bounds of the sizes (before the cross-key rules: a size past them would
+    otherwise be refused by a rule it happens to break first); their memory together:
+    check_memory, once the config is known to be well formed."""
+    _num(cfg, "threads", lo=1, hi=MAX_THREADS, integer=True)
+    _num(cfg, "env.episode_steps", lo=1, integer=True)
+    dt = _num(cfg, "env.physics_timestep", lo=0, lo_open=True, hi=0.1)
+    ct = _num(cfg, "env.control_timestep", lo=0, lo_open=True)
+    if ct / dt > MAX_SUBSTEPS + 1e-9:
+        raise ConfigError(f"env.physics_timestep={dt}: {ct / dt:.0f} physics steps per control "
+                          f"step (env.control_timestep={ct}); at most {MAX_SUBSTEPS}")
+    _num(cfg, "env.gravity", lo=0, lo_open=True, hi=MAX_GRAVITY)
+    algo = cfg.get("algo")
+    if algo is not None:
+        for k in ("rollout_length", "collect_threads"):
+            _num(cfg, f"algo.{k}", lo=1, hi=MAX_THREADS if k == "collect_threads" else None,
+                 integer=True)
+        _num(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
+        if "hidden" in algo:
+            h = algo.hidden
+            if not h or any(isinstance(n, bool) or not isinstance(n, int) or
+                            not 1 <= n <= MAX_HIDDEN for n in h):
+                raise ConfigError(f"algo.hidden={list(h)}: must be a non-empty list of layer "
+                                  f"sizes in [1, {MAX_HIDDEN}]")
+    if "eval" in cfg:
+        _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)
 
 
 def _even_px(cfg, key: str, lo: int):
@@ -254,18 +339,17 @@ def validate_video(cfg) -> None:
 def validate(cfg, config_name: str | None = None) -> None:
     """Raise ConfigError on the first problem found; config_name: the config cfg was composed
     from (its schema; default: evaluate's when cfg has a policy, else training's)."""
-    check_schema(cfg, config_name or ("evaluate" if "policy" in cfg else "config"))
+    config_name = config_name or ("evaluate" if "policy" in cfg else "config")
+    check_schema(cfg, config_name)
     env, rob, task = cfg.env, cfg.robot, cfg.task
+    check_sizes(cfg)
     _num(cfg, "env.slope", lo=-90, hi=90, lo_open=True, hi_open=True)
     _num(cfg, "env.slope_azimuth", lo=-360, hi=360)
-    dt = _num(cfg, "env.physics_timestep", lo=0, lo_open=True, hi=0.1)
-    ct = _num(cfg, "env.control_timestep", lo=0, lo_open=True)
+    dt, ct = env.physics_timestep, env.control_timestep
     ratio = ct / dt
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ConfigError(f"env.control_timestep={ct}: must be a whole multiple of "
                           f"env.physics_timestep={dt}")
-    _num(cfg, "env.episode_steps", lo=1, integer=True)
-    _num(cfg, "env.gravity", lo=0, lo_open=True)
     max_rocks = _num(cfg, "env.protrusions.max_count", lo=0, hi=MAX_PROTRUSIONS, integer=True)
     _num(cfg, "env.protrusions.count", lo=0, hi=max_rocks, integer=True)
     _num(cfg, "env.protrusions.placement_radius", lo=0)
@@ -340,8 +424,11 @@ def validate(cfg, config_name: str | None = None) -> None:
               "min_clearance"):
         _num(cfg, f"task.success.{k}", lo=0)
     _num(cfg, "task.success.contact_ratio", lo=0, hi=1)
-    _num(cfg, "task.success.window", lo=0, lo_open=True)
-    if task.success.window > env.episode_steps * ct:
+    window = _num(cfg, "task.success.window", lo=0, lo_open=True)
+    if window < ct - 1e-12:
+        raise ConfigError(f"task.success.window={window}: shorter than one control step "
+                          f"(env.control_timestep={ct}); success is judged over whole steps")
+    if window > env.episode_steps * ct:
         raise ConfigError(f"task.success.window={task.success.window}: longer than the episode "
                           f"({env.episode_steps * ct:.2f} s)")
     _num(cfg, "task.action.scale_deg", lo=0)
@@ -396,7 +483,6 @@ def validate(cfg, config_name: str | None = None) -> None:
         if cfg.train_boundary.share > 0 and not targets:
             raise ConfigError(f"train_boundary.share={cfg.train_boundary.share}: boundary "
                               "episodes need train_boundary.targets (empty)")
-    _num(cfg, "threads", lo=1, hi=256, integer=True)
     dev = str(cfg.get("device"))
     if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):
         raise ConfigError(f"device={dev!r}: allowed {list(DEVICES)} or cuda:N")
@@ -409,7 +495,6 @@ def validate(cfg, config_name: str | None = None) -> None:
                               f"{'' if count == 1 else 's'}; use device=cpu or auto")
     if "eval" in cfg:
         _num(cfg, "eval.every", lo=0, integer=True)
-        _num(cfg, "eval.episodes", lo=1, hi=MAX_ENVS, integer=True)
         if "video_every" in cfg.eval:
             _num(cfg, "eval.video_every", lo=0, integer=True)
         if periodic_stream(cfg) not in PERIODIC_STREAMS:
@@ -423,6 +508,9 @@ def validate(cfg, config_name: str | None = None) -> None:
         _num(cfg, "seed", lo=0, hi=MAX_SEED, integer=True)
     if "eval" in cfg and "seed" in cfg.eval:
         _num(cfg, "eval.seed", lo=0, hi=MAX_SEED, integer=True)
+    if config_name == "config" and "algo" in cfg:    # (evaluate's: evaluate.check, by its rounds)
+        n, episodes = cfg.algo.num_envs, cfg.eval.episodes
+        check_memory(cfg, n + episodes, batch=n, episodes=episodes)
     if "algo" in cfg:                          # the runner's keys and the algorithm's own
         from lunar_exp.rl.algorithms import algorithm_class
         algorithm_class(cfg.algo.get("name")).check_config(cfg)

@@ -13,10 +13,9 @@ import sys
 import threading
 import time
 
-from lunar_exp.validate import ConfigError
+from lunar_exp.validate import MAX_EVAL_EPISODES, ConfigError
 
 KEY_SPACE, KEY_ENTER, KEY_N, KEY_Z = 32, 257, 78, 90        # GLFW key codes
-MAX_EPISODE = 100_000
 
 
 class Controls:
@@ -58,8 +57,8 @@ def check(cfg) -> None:
 
     check_policy(cfg)
     e = cfg.episode
-    if isinstance(e, bool) or not isinstance(e, int) or not 0 <= e <= MAX_EPISODE:
-        raise ConfigError(f"episode={e}: must be an integer in [0, {MAX_EPISODE}]")
+    if isinstance(e, bool) or not isinstance(e, int) or not 0 <= e <= MAX_EVAL_EPISODES:
+        raise ConfigError(f"episode={e}: must be an integer in [0, {MAX_EVAL_EPISODES}]")
     if not cfg.slowdowns or any(isinstance(x, bool) or not isinstance(x, (int, float)) or
                                 not 1 <= x < math.inf for x in cfg.slowdowns):
         raise ConfigError(f"slowdowns={list(cfg.slowdowns)}: must be a non-empty list of "
@@ -135,7 +134,7 @@ def main(argv=None) -> None:
         sys.exit(2)
     if any(a.startswith("-") for a in argv):
         refuse(f"view: takes key=value overrides only, not {[a for a in argv if a.startswith('-')]}")
-    precheck("view", argv, extra=check)
+    precheck("view", argv, extra=check, run_dir=False)     # it writes nothing
     view(compose(argv, config_name="view"))
 
 

@@ -19,6 +19,7 @@ from lunar_exp.config import plain
 from lunar_exp.envs.torchrl_env import LandingEnvBase
 from lunar_exp.sim import episode as E
 from lunar_exp.sim.model import build_model
+from lunar_exp.task.action import as_actions
 from lunar_exp.task.landing import LandingLogic, StepResult
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -95,7 +96,7 @@ class BatchedLandingEnv(LandingEnvBase):
         Finished envs are not reset here (see reset_rows)."""
         if self._runner is None:
             raise RuntimeError("BatchedLandingEnv: closed; call reset() to reopen it")
-        action = np.asarray(action, dtype=np.float64)
+        action = as_actions(action)
         targets = self.logic.joint_targets(action)      # refuses a bad shape or a NaN
         self.ctrl[:, 0, self.index.actuators] = E.motor_targets(targets, self.index)
         control = np.repeat(self.ctrl, self.substeps, axis=1)   # targets held for the step

@@ -16,7 +16,7 @@ from lunar_exp.config import plain
 from lunar_exp.sim import episode as E
 from lunar_exp.sim.model import build_arena, describe
 from lunar_exp.task import observations as O
-from lunar_exp.task.action import action_size
+from lunar_exp.task.action import action_size, as_actions
 from lunar_exp.task.landing import LandingLogic
 
 
@@ -91,7 +91,7 @@ class LandingTask(composer.Task):
         self.result = None
 
     def before_step(self, physics, action, random_state):
-        self._action = np.asarray(action, dtype=float)[None]
+        self._action = as_actions(action)[None]
         targets = self.logic.joint_targets(self._action)[0]
         physics.data.ctrl[self.compiled.index.actuators] = E.motor_targets(targets, self.compiled.index)
         physics.data.qacc_warmstart[:] = 0.0   # a cold solver start, as the batched stepper's

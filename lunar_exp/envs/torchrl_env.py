@@ -23,7 +23,7 @@ from torchrl.envs import EnvBase
 
 from lunar_exp import seeding
 from lunar_exp.task import observations as O
-from lunar_exp.task.action import action_size
+from lunar_exp.task.action import action_size, as_actions
 from lunar_exp.task.landing import CRITIC_STATE, DIAGNOSTICS
 
 DIAGNOSTIC_NAMES = tuple(DIAGNOSTICS)
@@ -194,7 +194,7 @@ class ComposerLandingEnv(LandingEnvBase):
     def _step(self, tensordict):
         if self._envs is None:
             raise RuntimeError("ComposerLandingEnv: closed; call reset() to reopen it")
-        action = tensordict["action"].detach().cpu().numpy().astype(np.float64)
+        action = as_actions(tensordict["action"].detach().cpu().numpy())
         obs = np.empty((self.N, self.obs_layout.size), np.float32)
         results = []
         for i, env in enumerate(self._envs):

@@ -5,15 +5,15 @@ plain data only (no pickled code runs) and refuses a checkpoint of another layou
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import os
 import subprocess
-import tempfile
 from pathlib import Path
 
 import torch
 from omegaconf import OmegaConf
 
+from lunar_exp.rundir import WriteError, atomic_write
 from lunar_exp.task.observations import layout_of
 
 # 2: {"algorithm", "state"}; 1 (read as PPO): "actor", "critic", "optimizer" at the top.
@@ -51,17 +51,18 @@ def robot_signature(cfg) -> str:
 
 
 def atomic_save(obj, path: Path) -> None:
+    """obj serialized in memory, then written by rundir.atomic_write (NAME.pt.XXXX.tmp, the
+    pattern rundir.clean_partial removes after a killed write): a full disk or a file-size
+    limit is a WriteError naming the file, not torch's writer error, and the previous file
+    stays."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # NAME.pt.XXXX.tmp: the pattern rundir.clean_partial removes after a killed write
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
     try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise WriteError(path.parent, e) from None
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write(path, buf.getbuffer())
 
 
 class CheckpointError(ValueError):

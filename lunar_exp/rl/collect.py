@@ -20,6 +20,27 @@ from lunar_exp.envs.torchrl_env import DIAGNOSTIC_NAMES, diagnostics_array, term
 from lunar_exp.task.landing import CRITIC_STATE
 
 
+def buffer_shapes(obs_size: int, n_terms: int) -> dict:
+    """What a rollout stores per env and step: name -> (shape, dtype); "next/..." are the
+    step's outcomes."""
+    f4 = np.float32
+    return {"observation": ((obs_size,), f4), "critic_state": ((len(CRITIC_STATE),), f4),
+            "next/observation": ((obs_size,), f4), "next/reward": ((1,), f4),
+            "next/terminated": ((1,), bool), "next/truncated": ((1,), bool),
+            "next/reward_terms": ((n_terms,), f4),
+            "next/diagnostics": ((len(DIAGNOSTIC_NAMES),), f4),
+            "next/critic_state": ((len(CRITIC_STATE),), f4)}
+
+
+def step_bytes(obs_size: int, n_terms: int, action_size: int) -> int:
+    """Bytes a rollout holds per env and step: its buffers, the policy's outputs (loc, scale,
+    action, log-prob) and the trajectory id. A batch of N envs x T steps holds N x T x this
+    before the update copies any of it."""
+    buffers = sum(int(np.prod(shape)) * np.dtype(dtype).itemsize
+                  for shape, dtype in buffer_shapes(obs_size, n_terms).values())
+    return buffers + 4 * (3 * action_size + 1) + 8
+
+
 class CollectionInterrupted(Exception):
     """The collector's `interrupt` fired within a batch; the partial batch is dropped."""
 
@@ -69,16 +90,10 @@ class BatchedCollector:
 
     def _buffers(self, T: int):
         """numpy arrays [N, T, ...] (cheap per-step writes; wrapped as tensors without a copy)."""
-        N = self.N
-
-        def f(*shape, dtype=np.float32):
-            return np.empty((N, T, *shape), dtype=dtype)
-
-        size = self.layout.size
-        nxt = dict(observation=f(size), reward=f(1), terminated=f(1, dtype=bool),
-                   truncated=f(1, dtype=bool), reward_terms=f(len(self.term_names)),
-                   diagnostics=f(len(DIAGNOSTIC_NAMES)), critic_state=f(len(CRITIC_STATE)))
-        return f(size), f(len(CRITIC_STATE)), nxt
+        arrays = {k: np.empty((self.N, T, *shape), dtype=dtype)
+                  for k, (shape, dtype) in buffer_shapes(self.layout.size, len(self.term_names)).items()}
+        nxt = {k[5:]: v for k, v in arrays.items() if k.startswith("next/")}
+        return arrays["observation"], arrays["critic_state"], nxt
 
     def rollout(self, steps: int, until_all_done: bool = False) -> TensorDict:
         """The next `steps` steps of every env, [N, steps]; with until_all_done, it stops early

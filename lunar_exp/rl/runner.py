@@ -21,7 +21,7 @@ from lunar_exp.rl.collect import BatchedCollector, CollectionInterrupted
 from lunar_exp.rl.episodes import EpisodeTracker
 from lunar_exp.rl.models import obs_size
 from lunar_exp.rl.policies import evaluate_policy
-from lunar_exp.rundir import clean_partial
+from lunar_exp.rundir import WriteError, clean_partial
 from lunar_exp.task.metrics import summarize
 from lunar_exp.video.training import EvalVideos
 
@@ -44,7 +44,10 @@ class _checkpoint_on_crash:
     def __exit__(self, exc_type, exc, tb):
         # The networks are finite even after a TrainingDiverged (its update was not applied).
         if exc_type is not None and issubclass(exc_type, Exception):
-            self.save("last.pt")
+            try:
+                self.save("last.pt")
+            except WriteError:       # the run's own error is the one to report (often the
+                pass                 # same full or read-only disk); the old last.pt stays
         return False
 
 
@@ -186,12 +189,13 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                 break
             except CollectionInterrupted:
                 # A stop within a batch: the partial batch is dropped (never counted, so a
-                # resumed run skips none).
+                # resumed run skips none). The stop's evaluation scores the networks the last
+                # row was logged for: it goes to the summary (summary.json), not into a second
+                # row of the same iteration and frames.
                 now = time.time()
                 row = {"iteration": iteration, "wall_time_s": now - t_start,
                        "fps_total": (frames - frames_at_start) / max(now - t_start, 1e-9)}
-                video = stop_evaluation(row)
-                logger.log(row, step=frames, videos={"eval/video": video} if video else None)
+                stop_evaluation(row)
                 summary = {**summary, **row}
                 stop_reason = stop.requested
                 break
@@ -219,7 +223,10 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
                 video = stop_evaluation(row)
             elif (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
                 video = evaluate(row, last)
-            logger.log(row, step=frames, videos={"eval/video": video} if video else None)
+            try:
+                logger.log(row, step=frames, videos={"eval/video": video} if video else None)
+            except OSError as e:              # a full disk, a file-size limit
+                raise WriteError(logger.metrics_path, e) from None
             bar.update(data.numel())
             bar.set_postfix(ret=row["train/recent_return"], succ=row["train/recent_success_rate"])
             if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:

@@ -31,6 +31,16 @@ def check(action_cfg) -> tuple[str, str]:
     return base, space
 
 
+def as_actions(action) -> np.ndarray:
+    """A policy's actions (array, tensor or list) as float64, where every stepper takes them;
+    complex values are refused (a cast would silently drop their imaginary part)."""
+    a = np.asarray(action)
+    if np.iscomplexobj(a):
+        raise ValueError(f"action: complex values (dtype {a.dtype}); actions must be real "
+                         "numbers in [-1, 1]")
+    return a.astype(np.float64, copy=False)
+
+
 def action_size(cfg) -> int:
     """The policy's action dimension: 12 joint residuals or targets (space=joints), or per leg
     its LEG_GAINS modulations (space=gains)."""

@@ -18,7 +18,7 @@ from lunar_exp.sim.sensors import SensorLayout
 from lunar_exp.task import geometry as G
 from lunar_exp.task import observations as O
 from lunar_exp.task import success as S
-from lunar_exp.task.action import action_map, action_size
+from lunar_exp.task.action import action_map, action_size, as_actions
 from lunar_exp.task.control import VIEW, ControllerView
 from lunar_exp.task.impact import measure as impact_measure, windowed
 from lunar_exp.task.rewards import RewardFunction, StepContext
@@ -152,8 +152,8 @@ class LandingLogic:
     def joint_targets(self, action: np.ndarray) -> np.ndarray:
         """Policy action in [-1, 1] -> joint-space PD targets, inside the joint ranges. Every
         stepper's actions pass here: a wrong shape or a non-finite value is refused (a NaN
-        would reach the PD and make the reward NaN)."""
-        action = np.asarray(action, dtype=np.float64)
+        would reach the PD and make the reward NaN), as are complex values."""
+        action = as_actions(action)
         if action.shape != (self.B, self.action_size):
             raise ValueError(f"action of shape {action.shape}: expected ({self.B}, {self.action_size})")
         if not np.isfinite(action).all():

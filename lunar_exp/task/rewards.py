@@ -181,6 +181,9 @@ TERMS = {f.__name__: f for f in (
     failure, success)}
 # Terms paid once, at an event; never scaled by dt.
 SPARSE = frozenset({"terminal_peak_lin", "terminal_peak_ang", "failure", "success"})
+# Parameters that divide: > 0 (why, for the message).
+POSITIVE_PARAMS = {"scale": "the torque that counts as 1", "floor": "the clearance in m below "
+                   "which the barrier rises; it divides"}
 # Terms that must be penalties (weight <= 0) or bonuses (weight >= 0).
 BONUSES = frozenset({"contact_ratio", "success"})
 
@@ -225,8 +228,10 @@ class RewardFunction:
                         isinstance(default, float) and not _finite_number(v):
                     kind = "true or false" if isinstance(default, bool) else "a finite number"
                     raise ValueError(f"reward.terms.{name}.params.{p}={v!r}: must be {kind}")
-            if "scale" in params and params["scale"] <= 0:
-                raise ValueError(f"reward.terms.{name}.params.scale={params['scale']}: must be > 0")
+            for p in POSITIVE_PARAMS:
+                if p in params and params[p] <= 0:
+                    raise ValueError(f"reward.terms.{name}.params.{p}={params[p]}: must be > 0 "
+                                     f"({POSITIVE_PARAMS[p]})")
             weight = float(weight)
             if name in BONUSES and weight < 0 or name not in BONUSES and weight > 0:
                 kind = "a bonus (>= 0)" if name in BONUSES else "a penalty (<= 0)"

@@ -12,8 +12,6 @@ from lunar_exp.config import ConfigError, check_number
 
 COLLECTORS = ("auto", "batched", "torchrl")
 MATMUL_DTYPES = ("auto", "bfloat16", "float32")
-MAX_ENVS = 4096                # parallel envs / evaluation episodes in one batch
-MAX_HIDDEN = 8192              # units per hidden layer
 
 
 class TrainingDiverged(FloatingPointError):
@@ -55,11 +53,10 @@ def frames_per_batch(algo_cfg) -> int:
 
 
 def check_collection(cfg) -> None:
-    """The keys the runner reads of every algorithm: envs, rollout, budget, collector."""
+    """The keys the runner reads of every algorithm: envs, rollout, budget, collector (their
+    sizes: lunar_exp.validate.check_sizes, which runs first)."""
     a = cfg.algo
-    for k in ("rollout_length", "total_frames", "collect_threads"):
-        check_number(cfg, f"algo.{k}", lo=1, integer=True)
-    check_number(cfg, "algo.num_envs", lo=1, hi=MAX_ENVS, integer=True)
+    check_number(cfg, "algo.total_frames", lo=1, integer=True)
     fpb = frames_per_batch(a)
     if not cfg.get("resume") and a.total_frames < 2 * fpb:
         raise ConfigError(f"algo.total_frames={a.total_frames}: below two batches "
@@ -81,11 +78,7 @@ def check_networks(cfg) -> None:
     """The keys of lunar_exp.rl.models.build_actor_critic (actor-critic algorithms)."""
     from lunar_exp.rl.models import ACTIVATIONS, CRITIC_INPUTS
 
-    a = cfg.algo
-    if not a.hidden or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= MAX_HIDDEN
-                           for h in a.hidden):
-        raise ConfigError(f"algo.hidden={list(a.hidden)}: must be a non-empty list of layer "
-                          f"sizes in [1, {MAX_HIDDEN}]")
+    a = cfg.algo                     # (algo.hidden's sizes: lunar_exp.validate.check_sizes)
     if a.activation not in ACTIVATIONS:
         raise ConfigError(f"algo.activation={a.activation!r}: allowed {sorted(ACTIVATIONS)}")
     if a.critic_inputs not in CRITIC_INPUTS:
