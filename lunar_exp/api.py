@@ -46,17 +46,14 @@ def make_env(overrides=(), num_envs: int = 1, seed: int | None = 0, backend: str
     privileged critic; no policy should read it). threads: the batched stepper's C threads
     (default: the config's `threads`)."""
     from lunar_exp.envs.factory import make_env as _make
-    from lunar_exp.validate import MAX_ENVS, MAX_THREADS, check_memory
+    from lunar_exp.validate import MAX_ENVS, MAX_THREADS
 
     for name, value, hi in (("num_envs", num_envs, MAX_ENVS), ("threads", threads, MAX_THREADS)):
         if name == "threads" and value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
             raise ValueError(f"{name}={value!r}: must be an integer in [1, {hi}]")
-    if backend not in (None, "batched", "composer"):
-        raise ValueError(f"backend={backend!r}: allowed None (the config's), 'batched', 'composer'")
     cfg = _config(overrides)
-    check_memory(cfg, num_envs, backend=backend, envs_key="num_envs")
     return _make(cfg, num_envs, seed=seed, randomization=_randomization(cfg, overrides),
                  backend=backend, device=torch.device(device), critic_state=bool(critic_state),
                  threads=threads)

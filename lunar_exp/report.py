@@ -48,6 +48,12 @@ _NUMBERS = ("iteration", *(k for k, _, _ in METRICS), "eval/return", "eval/succe
             "eval/peak_lin_acc")
 
 
+def _kind(v) -> str:
+    """A parsed JSON value's kind, in JSON's words."""
+    return {list: "array", type(None): "null", str: "string", bool: "true/false"}.get(
+        type(v), "number")
+
+
 def _number(v) -> bool:
     return v is None or isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -77,8 +83,8 @@ def read_rows(path: Path) -> list[dict]:
             why = "not UTF-8" if isinstance(e, UnicodeDecodeError) else "not JSON"
             raise ReportInputError(f"{path}:{n}: {why}; every line must be a JSON object") from None
         if not isinstance(row, dict):
-            raise ReportInputError(f"{path}:{n}: a JSON {type(row).__name__}, not an object "
-                                   "(a metrics row)")
+            raise ReportInputError(f"{path}:{n}: a JSON {_kind(row)}, not an object (a "
+                                   "metrics row)")
         frames = row.get("frames")
         if isinstance(frames, bool) or not isinstance(frames, int) or frames < 0:
             raise ReportInputError(f"{path}:{n}: 'frames' is {frames!r}; every row needs its "
@@ -107,7 +113,7 @@ def read_info(d: Path) -> dict:
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise ReportInputError(f"{path}: not a JSON object (UTF-8)") from None
     if not isinstance(info, dict):
-        raise ReportInputError(f"{path}: a JSON {type(info).__name__}, not an object")
+        raise ReportInputError(f"{path}: a JSON {_kind(info)}, not an object")
     for k, kinds in _INFO.items():
         if k in info and (isinstance(info[k], bool) or not isinstance(info[k], kinds)):
             raise ReportInputError(f"{path}: {k!r} is {info[k]!r}, not a "

@@ -230,7 +230,7 @@ BATCH_FACTOR = 6               # a PPO run's peak memory grew by 5.8x its batch'
 ROLLOUT_FACTOR = 1.5           # an evaluation rollout: its buffers and their tensors (measured 1.3)
 
 
-def run_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str | None = None):
+def run_memory(cfg, envs: int, batch: int = 0, episodes: int = 0):
     """The memory a run would need, by what sets it: [(key, bytes, how)]. envs: the envs it
     builds; batch: those collecting the batches it trains on (algo.rollout_length steps);
     episodes: those stepping whole evaluation episodes at once (env.episode_steps)."""
@@ -241,7 +241,7 @@ def run_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str |
     per_step = step_bytes(layout_of(cfg.task.observation).size,
                           len(RewardFunction(cfg.reward, cfg.env.control_timestep).terms),
                           action_size(cfg))
-    parts = [("envs", envs * ENV_BYTES[backend or cfg.env.backend], f"{envs} envs")]
+    parts = [("envs", envs * ENV_BYTES[cfg.env.backend], f"{envs} envs")]
     if batch:
         T = int(cfg.algo.rollout_length)
         parts.append(("algo.rollout_length", BATCH_FACTOR * batch * T * per_step,
@@ -254,11 +254,11 @@ def run_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str |
     return parts
 
 
-def check_memory(cfg, envs: int, batch: int = 0, episodes: int = 0, backend: str | None = None,
+def check_memory(cfg, envs: int, batch: int = 0, episodes: int = 0,
                  envs_key: str = "algo.num_envs") -> None:
     """Refuse a run whose run_memory exceeds MAX_MEMORY, naming the key of its largest part
     (envs_key for the envs themselves)."""
-    parts = run_memory(cfg, envs, batch, episodes, backend)
+    parts = run_memory(cfg, envs, batch, episodes)
     need = sum(p[1] for p in parts)
     if need > MAX_MEMORY:
         key, _, how = max(parts, key=lambda p: p[1])

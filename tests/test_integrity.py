@@ -8,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,11 +93,39 @@ BAD_TRAIN = [
     (["+experiment=smoke", "algo.minibatch_size=300"], "algo.minibatch_size=300: does not divide"),
     (["train_boundary.share=0.25", "train_boundary.targets=[]"], "train_boundary.targets (empty)"),
     (["train_boundary.targets=[slope,slope]"], "train_boundary.targets"),
+    # a sweep is checked whole: every job Hydra's basic sweeper would run, glob() expanded
+    (["-m", "reward=glob(no_peak*)", "env.slope=95"], "env.slope=95: allowed range"),
+    (["-m", "env.episode_steps=400,10", "task.success.window=0.1,1.0"],   # the last job only
+     "task.success.window=1.0: longer than the episode"),
+    pytest.param(["-m", "env.slope=range(0,91)"], "env.slope=90: allowed range",  # job 91
+                 marks=pytest.mark.slow),
+    (["-m", "env.slope=interval(0,8)"], "cannot expand an interval()"),
+    (["-m", "reward=glob(zz*)"], "reward=glob(zz*): expands to no value"),
+    (["-m", "seed=range(0,100000)", "env.slope=0,8"], "200000 jobs; at most 10000"),
+    (["seed=0,1"], "seed=0,1: a sweep; add -m"),
+    # sizes: bounded, or by the memory the run would need
+    (["env.episode_steps=1000000000"], "env.episode_steps=1000000000: the run would need about"),
+    (["algo.rollout_length=100000000"], "algo.rollout_length=100000000: the run would need about"),
+    (["algo.collect_threads=100000"], "algo.collect_threads=100000: allowed range [1, 256]"),
+    (["threads=1000"], "threads=1000: allowed range [1, 256]"),
+    (["algo.hidden=[100000]"], "algo.hidden"),
+    (["env.gravity=1e300"], "env.gravity=1e+300: allowed range (0, 30.0]"),
+    (["env.physics_timestep=1e-7"], "env.physics_timestep=1e-07: 200000 physics steps per control"),
+    # accepted nonsense
+    (["reward.terms.height_barrier.params.floor=0"], "reward.terms.height_barrier.params.floor=0: must be > 0"),
+    (["reward.terms.height_barrier.params.floor=-0.15"], "reward.terms.height_barrier.params.floor"),
+    (["env.episode_steps=1", "task.success.window=0.01"],
+     "task.success.window=0.01: shorter than one control step"),
 ]
 
 
+def _ids(cases):
+    return [" ".join((c.values if hasattr(c, "values") else c)[0]) for c in cases]
+
+
 def _cli(monkeypatch, capsys, module, argv, run_dir):
-    monkeypatch.setattr(sys, "argv", [module, *argv, f"hydra.run.dir={run_dir}"])
+    monkeypatch.setattr(sys, "argv", [module, *argv, f"hydra.run.dir={run_dir}",
+                                      f"hydra.sweep.dir={run_dir}"])
     mod = __import__(module, fromlist=["main"])
     with pytest.raises(SystemExit) as exit_:
         mod.main()
@@ -118,11 +147,27 @@ def checkpoint(tmp_path_factory):
     return d / "checkpoints" / "final.pt"
 
 
-@pytest.mark.parametrize("argv, needle", BAD_TRAIN, ids=[" ".join(a) for a, _ in BAD_TRAIN])
+@pytest.mark.parametrize("argv, needle", BAD_TRAIN, ids=_ids(BAD_TRAIN))
 def test_train_refuses_in_one_line(monkeypatch, capsys, tmp_path, checkpoint, argv, needle):
     argv = [a.replace("__CHECKPOINT__", str(checkpoint)) for a in argv]
     code, err = _cli(monkeypatch, capsys, "lunar_exp.train", argv, tmp_path / "run")
     _refused(code, err, needle, tmp_path / "run")
+
+
+def test_a_sweep_is_every_job_hydra_would_run():
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from lunar_exp.cli import _config_loader, _jobs
+
+    over = ["seed=range(0,100)", "reward=glob(*)", "env.slope=0"]
+    jobs = _jobs(over, multirun=True)
+    rewards = sorted(p.stem for p in (Path(__file__).parent.parent / "conf" / "reward").glob("*.yaml"))
+    assert len(jobs) == 100 * len(rewards) and len({tuple(j) for j in jobs}) == len(jobs)
+    assert {j[1] for j in jobs} == {f"reward={r}" for r in rewards}
+    parsed = OverridesParser.create(config_loader=_config_loader()).parse_overrides(over)
+    assert jobs == BasicSweeper.split_arguments(parsed, None)[0]     # Hydra's own jobs, in order
+    assert _jobs(["seed=1", "env.slope=0"], multirun=False) == [["seed=1", "env.slope=0"]]
 
 
 def test_a_refused_run_dir_keeps_its_hydra_notes(monkeypatch, capsys, checkpoint):
@@ -300,32 +345,114 @@ BAD_EVALUATE = [(["policy=random"], "policy"), (["policy=checkpoint"], "checkpoi
                 (["policy=impedance", "controller.damping_scale=-1"], "controller.damping_scale"),
                 (["policy=nominal", "checkpoint=policies/residual_rollout32k.pt"],
                  "policy=nominal runs no checkpoint"),
-                (["policy=impedance", "export=true"], "export=true")]
+                (["policy=impedance", "export=true"], "export=true"),
+                (["policy=nominal", "env.episode_steps=100000000"],    # 32 episodes at once
+                 "env.episode_steps=100000000: the run would need about"),
+                (["policy=nominal", "-m", "scenario=glob(tc*)", "env.gravity=100"],
+                 "env.gravity=100: allowed range")]
 
 
-@pytest.mark.parametrize("argv, needle", BAD_EVALUATE, ids=[" ".join(a) for a, _ in BAD_EVALUATE])
+@pytest.mark.parametrize("argv, needle", BAD_EVALUATE, ids=_ids(BAD_EVALUATE))
 def test_evaluate_refuses_in_one_line(monkeypatch, capsys, tmp_path, argv, needle):
     code, err = _cli(monkeypatch, capsys, "lunar_exp.evaluate", argv, tmp_path / "ev")
     _refused(code, err, needle, tmp_path / "ev")
 
 
-def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint):
+# (argv, what the one line must name); __RUNS__: a trained run, __TMP__: a fresh folder
+BAD_REPORT = [(["__TMP__/nope"], "nope"), (["__TMP__/done"], "no run dirs"),
+              (["__RUNS__", "--include", "__TMP__/x.md"], "x.md"),
+              (["__RUNS__", "--out", "__TMP__/done"], "already holds a report"),
+              (["__RUNS__", "--bogus"], "--bogus"),
+              (["__RUNS__", "--baselines", "nominal,pid"], "--baselines pid"),
+              (["__RUNS__", "--out", "__TMP__/done/report.md"], "report.md: a file, not a directory"),
+              (["__RUNS__", "--out", "__TMP__/done/report.md/sub"], "under __TMP__/done/report.md, a file")]
+
+
+def _report(argv, capsys):
     from lunar_exp.report import main as report
 
-    runs = checkpoint.parent.parent
+    with pytest.raises(SystemExit) as e:
+        report(argv)
+    return e.value.code, capsys.readouterr().err.strip()
+
+
+@pytest.mark.parametrize("argv, needle", BAD_REPORT, ids=_ids(BAD_REPORT))
+def test_report_refuses_in_one_line(capsys, tmp_path, checkpoint, argv, needle):
     (tmp_path / "done").mkdir()
     (tmp_path / "done" / "report.md").write_text("an earlier report")
-    cases = [([str(tmp_path / "nope")], "nope"), ([str(tmp_path / "done")], "no run dirs"),
-             ([str(runs), "--include", str(tmp_path / "x.md")], "x.md"),
-             ([str(runs), "--out", str(tmp_path / "done")], "already holds a report"),
-             ([str(runs), "--bogus"], "--bogus"),
-             ([str(runs), "--baselines", "nominal,pid"], "--baselines pid")]
-    for argv, needle in cases:
-        with pytest.raises(SystemExit) as e:
-            report(argv)
-        err = capsys.readouterr().err.strip()
-        assert e.value.code == 2 and len(err.splitlines()) == 1 and needle in err, (argv, err)
+    sub = {"__RUNS__": str(checkpoint.parent.parent), "__TMP__": str(tmp_path)}
+    for k, v in sub.items():
+        argv, needle = [a.replace(k, v) for a in argv], needle.replace(k, v)
+    code, err = _report(argv, capsys)
+    assert code == 2 and len(err.splitlines()) == 1 and needle in err, (argv, err)
+    assert "Traceback" not in err
     assert (tmp_path / "done" / "report.md").read_text() == "an earlier report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["done"]      # no --out made
+
+
+def _run_dir(d, rows=None, info=None, config=None):
+    """A run dir as training writes it: run_info.json, metrics.jsonl (rows: dicts or raw bytes
+    lines), config.yaml."""
+    d.mkdir(parents=True, exist_ok=True)
+    info = {"seed": 0, "overrides": ["env.slope=0"], "total_frames": 1024} if info is None else info
+    (d / "run_info.json").write_bytes(info if isinstance(info, bytes) else json.dumps(info).encode())
+    rows = [{"frames": 512, "eval/return": 1.0}, {"frames": 1024, "eval/return": 2.0}] \
+        if rows is None else rows
+    (d / "metrics.jsonl").write_bytes(b"".join(
+        (r if isinstance(r, bytes) else json.dumps(r).encode()) + b"\n" for r in rows))
+    if config is not None:
+        (d / "config.yaml").write_text(json.dumps(config))        # JSON is YAML
+    return d
+
+
+GOOD_ROW = {"frames": 512, "eval/return": 1.0}
+# a damaged run dir: name -> (what to write, what the one line must name)
+BAD_RUNS = {
+    "invalid UTF-8": ({"rows": [b'{"frames": 1, "x": "\xff\xfe"}', GOOD_ROW]}, "metrics.jsonl:1: not UTF-8"),
+    "not JSON": ({"rows": [b"{frames: 1}", GOOD_ROW]}, "metrics.jsonl:1: not JSON"),
+    "a list": ({"rows": [[1, 2]]}, "metrics.jsonl:1: a JSON array, not an object"),
+    "null": ({"rows": [GOOD_ROW, None]}, "metrics.jsonl:2: a JSON null, not an object"),
+    "no frames": ({"rows": [{"iteration": 1, "eval/return": 1.0}]}, "metrics.jsonl:1: 'frames' is None"),
+    "frames a string": ({"rows": [{"frames": "512"}]}, "metrics.jsonl:1: 'frames' is '512'"),
+    "a string metric": ({"rows": [GOOD_ROW, {"frames": 1024, "eval/return": "high"}]},
+                        "metrics.jsonl:2: 'eval/return' is 'high'"),
+    "run_info a list": ({"info": [1]}, "run_info.json: a JSON array, not an object"),
+    "run_info not UTF-8": ({"info": b'{"seed": "\xff"}'}, "run_info.json: not a JSON object"),
+    "run_info seed a string": ({"info": {"seed": "0"}}, "run_info.json: 'seed' is '0'"),
+    "overrides not strings": ({"info": {"overrides": [1]}}, "run_info.json: 'overrides'"),
+    "metrics.jsonl a directory": ({}, "metrics.jsonl: unreadable (Is a directory)"),
+}
+
+
+@pytest.mark.parametrize("kind", BAD_RUNS)
+def test_report_refuses_a_damaged_run_in_one_line(capsys, tmp_path, kind):
+    spec, needle = BAD_RUNS[kind]
+    _run_dir(tmp_path / "runs" / "good")
+    if kind == "metrics.jsonl a directory":
+        (tmp_path / "runs" / "bad" / "metrics.jsonl").mkdir(parents=True)
+    else:
+        _run_dir(tmp_path / "runs" / "bad", **spec)
+    code, err = _report([str(tmp_path / "runs"), "--out", str(tmp_path / "rep")], capsys)
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert needle in err and str(tmp_path / "runs" / "bad") in err, err
+    assert not (tmp_path / "rep").exists()
+
+
+def test_report_writes_no_absolute_path_and_parts_unrecorded_runs_by_config(tmp_path, capsys):
+    from lunar_exp.report import main as report
+
+    # train.run() from Python records no overrides: the config tells the conditions apart
+    for name, slope, seed in (("a", 0, 0), ("b", 0, 1), ("c", 8, 0)):
+        _run_dir(tmp_path / "runs" / name, info={"seed": seed, "choices": {}, "total_frames": 1024},
+                 config={"env": {"slope": slope, "gravity": 1.62}, "seed": seed,
+                         "wandb": {"mode": "disabled"}})
+    out = report([str((tmp_path / "runs").resolve()), "--out", str(tmp_path / "rep")])
+    data = json.loads((out / "report.json").read_text())
+    assert set(data) == {"unknown (env.slope=0)", "unknown (env.slope=8)"}
+    assert data["unknown (env.slope=0)"]["eval/return"]["n"] == 2     # seeds 0 and 1, not 8
+    md = (out / "report.md").read_text()
+    assert str(tmp_path) not in md and "3 runs from ../runs;" in md
+    assert str(tmp_path) not in (out / "report.json").read_text()
 
 
 def test_report_console_script_exits_0(monkeypatch, tmp_path, checkpoint):
