@@ -57,10 +57,25 @@ def _run_locked(cfg, run_dir: Path, choices, group, progress, overrides) -> dict
     try:
         summary = train(cfg, run_dir, logger, progress=progress)
         logger.summary(summary)
-    finally:
-        logger.close()
+    except BaseException:
+        _close(logger)                  # the run's own error is the one to report
+        raise
+    error = _close(logger)
+    if error is not None:
+        raise WriteError(logger.metrics_path, error)
     atomic_write(run_dir / "summary.json", jsonio.dumps(summary, indent=2))
     return summary
+
+
+def _close(logger) -> OSError | None:
+    """Close the logger; a buffered row it cannot flush (a full disk) is returned. Its file is
+    closed even then, and a second close() finishes the rest (wandb)."""
+    try:
+        logger.close()
+    except OSError as e:
+        logger.close()
+        return e
+    return None
 
 
 def format_summary(s: dict, run_dir: Path) -> str:

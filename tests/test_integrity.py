@@ -3,9 +3,11 @@
 Each malformed input is given to the entry point as a user would (sys.argv, in process for
 speed): exit 2, one line on stderr naming the key or file, no traceback, no run dir created."""
 import json
+import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
 import threading
 from pathlib import Path
@@ -492,6 +494,144 @@ def test_report_reads_a_truncated_run_and_keeps_unlike_runs_apart(capsys, tmp_pa
 
 # ---- faults --------------------------------------------------------------------------------
 
+# Run dirs Hydra could not make: (entry point, argv, what the one line must name)
+UNWRITABLE = [("lunar_exp.train", ["hydra.run.dir=/proc/lunar_run"], "cannot make a run dir in /proc"),
+              ("lunar_exp.train", ["hydra.run.dir=__FILE__/run"], "__FILE__ is a file, not a directory"),
+              ("lunar_exp.train", ["-m", "seed=0,1", "hydra.sweep.dir=/sys/lunar_sweep"],
+               "hydra.sweep.dir=/sys/lunar_sweep: cannot make a run dir in /sys"),
+              ("lunar_exp.evaluate", ["policy=nominal", "hydra.run.dir=/proc/lunar_eval"],
+               "cannot make a run dir in /proc"),
+              ("lunar_exp.evaluate", ["policy=nominal", "hydra.run.dir=__FILE__/eval"],
+               "__FILE__ is a file, not a directory")]
+
+
+@pytest.mark.parametrize("module, argv, needle", UNWRITABLE, ids=[" ".join(a) for _, a, _ in UNWRITABLE])
+def test_an_unwritable_run_dir_is_refused_before_the_run(monkeypatch, capsys, tmp_path, module,
+                                                         argv, needle):
+    (tmp_path / "file").write_text("not a dir")
+    argv = [a.replace("__FILE__", str(tmp_path / "file")) for a in argv]
+    monkeypatch.chdir(tmp_path)                  # a default dir (multirun/...) would land here
+    monkeypatch.setattr(sys, "argv", [module, "+experiment=smoke", *argv])
+    with pytest.raises(SystemExit) as e:
+        __import__(module, fromlist=["main"]).main()
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert needle.replace("__FILE__", str(tmp_path / "file")) in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]     # nothing made, no probe left
+
+
+def test_train_run_into_an_unwritable_dir_names_it(tmp_path):
+    from lunar_exp.rundir import WriteError
+
+    (tmp_path / "file").write_text("")
+    for bad in ("/proc/lunar_run", tmp_path / "file" / "run"):
+        with pytest.raises(WriteError, match=f"^{bad}: "):
+            run(compose(SMOKE), bad, progress=False)
+
+
+def _without_permission_override():
+    """For a subprocess: file modes apply to it even when the tests run as root (root's
+    CAP_DAC_OVERRIDE dropped from the bounding set before exec, so the new program never has
+    it); skips where the kernel refuses."""
+    import ctypes
+    import os
+
+    if os.geteuid() != 0:
+        return None
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def drop():
+        for cap in (1, 2):                       # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH
+            if libc.prctl(24, cap, 0, 0, 0) != 0:   # PR_CAPBSET_DROP
+                raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+    ro = Path(tempfile.mkdtemp())
+    ro.chmod(0o555)
+    try:
+        probe = subprocess.run([sys.executable, "-c", f"import os; os.mkdir({str(ro / 'x')!r})"],
+                               preexec_fn=drop, capture_output=True)
+    except subprocess.SubprocessError:
+        probe = None
+    finally:
+        ro.chmod(0o755)
+        shutil.rmtree(ro)
+    if probe is None or probe.returncode == 0:
+        pytest.skip("cannot drop CAP_DAC_OVERRIDE here")
+    return drop
+
+
+@pytest.mark.slow
+def test_a_run_dir_under_a_read_only_dir_is_refused_before_the_run(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    p = subprocess.run([sys.executable, "-m", "lunar_exp.train", *SMOKE, f"hydra.run.dir={ro / 'run'}"],
+                       preexec_fn=_without_permission_override(), capture_output=True, text=True,
+                       timeout=300)
+    ro.chmod(0o755)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert p.stderr.strip().splitlines() == [
+        f"config error: hydra.run.dir={ro / 'run'}: cannot make a run dir in {ro} (Permission denied)"]
+    assert list(ro.iterdir()) == []
+
+
+# A training run in a subprocess whose writes start failing once its first checkpoint is
+# written (the run's writes before it are copied to SNAPSHOT first).
+_FAULTY_RUN = textwrap.dedent("""
+    import os, resource, shutil, sys
+    from lunar_exp.rl import checkpoint as ck
+    fault, snap = sys.argv[1], sys.argv[2]
+    real = ck.save
+    def save(path, **kw):
+        real(path, **kw)
+        if path.name == "iter_000001.pt":
+            metrics = path.parent.parent / "metrics.jsonl"
+            shutil.copy(path, snap), shutil.copy(metrics, snap)
+            if fault == "read-only checkpoints":
+                os.chmod(path.parent, 0o555)
+            elif fault == "disk full":     # the next row of metrics.jsonl fills it
+                resource.setrlimit(resource.RLIMIT_FSIZE, (os.path.getsize(metrics) + 100,
+                                                           resource.RLIM_INFINITY))
+    ck.save = save
+    from lunar_exp.train import main
+    sys.argv = ["lunar-train", *sys.argv[3:]]
+    main()
+""")
+# fault -> the file whose write fails (iter_000001.pt is 83 kB, later checkpoints 220 kB)
+WRITE_FAULTS = {"file-size limit": "checkpoints/iter_000002.pt", "disk full": "metrics.jsonl",
+                "read-only checkpoints": "checkpoints/iter_000002.pt"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", WRITE_FAULTS)
+def test_a_write_failing_mid_run_stops_it_in_one_line_and_keeps_what_was_written(tmp_path, fault):
+    import resource
+    import signal
+
+    def limit_file_size():                     # ulimit -f, SIGXFSZ ignored as a shell would
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, resource.RLIM_INFINITY))
+
+    preexec = {"file-size limit": limit_file_size,
+               "read-only checkpoints": _without_permission_override()}.get(fault)
+    run_dir, snap = tmp_path / "run", tmp_path / "snapshot"
+    snap.mkdir()
+    p = subprocess.run([sys.executable, "-c", _FAULTY_RUN, fault, str(snap), *SMOKE,
+                        "algo.total_frames=2048", "checkpoint.every=1", f"hydra.run.dir={run_dir}"],
+                       preexec_fn=preexec, capture_output=True, text=True, timeout=300)
+    (run_dir / "checkpoints").chmod(0o755)
+    assert p.returncode == 3, p.stderr[-3000:]
+    assert "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines()[-1].startswith(
+        f"training stopped: cannot write {run_dir / WRITE_FAULTS[fault]}: "), p.stderr[-1000:]
+    # what was written before the fault is as it was; no partial checkpoint is left
+    first = run_dir / "checkpoints" / "iter_000001.pt"
+    assert first.read_bytes() == (snap / "iter_000001.pt").read_bytes()
+    assert ckpt_io.load(first)["iteration"] == 1
+    metrics = (run_dir / "metrics.jsonl").read_bytes()
+    assert metrics.startswith((snap / "metrics.jsonl").read_bytes())
+    assert all(json.loads(line) for line in metrics.split(b"\n")[:-1])   # whole rows parse
+    assert not list((run_dir / "checkpoints").glob("*.tmp"))
+
 @pytest.mark.slow
 def test_a_non_finite_update_stops_training_and_keeps_finite_checkpoints(tmp_path, monkeypatch):
     from lunar_exp.rl.algorithms import TrainingDiverged
@@ -593,6 +733,24 @@ def test_env_refuses_bad_actions(cfg):
         env.advance(bad)
     r = env.advance(np.full((2, 12), 5.0))            # out of range: clipped, reward finite
     assert np.isfinite(r.reward).all()
+
+
+def test_complex_actions_are_refused_not_cast():
+    import lunar_exp
+
+    env = lunar_exp.make_env(["+experiment=smoke"], num_envs=2)
+    td = env.reset()
+    td["action"] = torch.full((2, 12), 0.1 + 0.5j)
+    with pytest.raises(ValueError, match=r"action: complex values \(dtype complex64\)"):
+        env.step(td)
+    with pytest.raises(ValueError, match="action: complex values"):
+        env.advance(np.full((2, 12), 0.1 + 0.5j))
+    dm = lunar_exp.make_composer_env(["+experiment=smoke"])
+    dm.reset()
+    with pytest.raises(ValueError, match="action: complex values"):
+        dm.step(np.full(12, 0.1 + 0.5j))
+    td["action"] = torch.zeros(2, 12)              # a real action still steps
+    assert torch.isfinite(env.step(td)["next", "reward"]).all()
 
 
 def test_strict_json_everywhere():

@@ -1,5 +1,6 @@
 """Interrupted runs resume, results are never overwritten, bad checkpoints are refused,
 the same seed gives the same metrics."""
+import errno
 import json
 import os
 import re
@@ -82,18 +83,24 @@ def test_loading_a_crafted_checkpoint_runs_no_code(tmp_path):
 
 
 def test_atomic_save_leaves_no_partial_file(tmp_path, monkeypatch):
+    from lunar_exp.rundir import WriteError
+
     target = tmp_path / "ck.pt"
     ckpt_io.atomic_save({"a": 1}, target)
+    real = os.write
 
-    def boom(obj, f):
-        open(f, "wb").write(b"partial")
-        raise OSError("disk full")
+    def half_then_full(fd, data):              # the disk fills halfway through the write
+        real(fd, bytes(data[: len(data) // 2]))
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(torch, "save", boom)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(os, "write", half_then_full)
+    with pytest.raises(WriteError, match=r"ck.pt: No space left on device$"):
         ckpt_io.atomic_save({"a": 2}, target)
     monkeypatch.undo()
     assert torch.load(target)["a"] == 1 and list(tmp_path.iterdir()) == [target]
+    # written with the mode of every other output (0666 less the umask), not mkstemp's 0600
+    (tmp_path / "other.json").write_text("{}")
+    assert target.stat().st_mode & 0o777 == (tmp_path / "other.json").stat().st_mode & 0o777
 
 
 @pytest.mark.slow
@@ -142,8 +149,11 @@ def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monk
     assert (ck["frames"], ck["iteration"]) == (512, 1)      # the partial batch is not counted
     assert not (tmp_path / "checkpoints" / "final.pt").exists()
     rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
-    assert len(rows) == 2 and rows[-1]["frames"] == 512 and "eval/return" in rows[-1]
-    assert summary["eval/return"] == rows[-1]["eval/return"]
+    # one row per trained batch: the stop's evaluation scores row 1's networks and goes to the
+    # summary, not into a second row of the same iteration and frames
+    assert [(r["iteration"], r["frames"]) for r in rows] == [(1, 512)]
+    assert "eval/return" in summary and "eval/return" not in rows[0]
+    assert json.loads((tmp_path / "summary.json").read_text())["eval/return"] == summary["eval/return"]
     # the stop came at the next step: the second batch's 64 steps were never all taken
     # (the stop's evaluation adds its own, one episode of at most env.episode_steps=100)
     assert steps["n"] <= 64 + 10 + 100
