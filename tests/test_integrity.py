@@ -835,3 +835,19 @@ def test_a_policy_checkpoint_evaluates_the_same_and_refuses_resume(monkeypatch, 
     code, err = _cli(monkeypatch, capsys, "lunar_exp.train",
                      [*SMOKE, f"resume={shipped}"], tmp_path / "run")
     _refused(code, err, "policy checkpoint", tmp_path / "run")
+
+
+def test_the_reliability_doc_counts_the_tests():
+    """docs/reliability.md's counts are these lists' lengths, each named beside its number."""
+    import re
+
+    text = " ".join((Path(__file__).parent.parent / "docs" / "reliability.md").read_text().split())
+    sentence = text[text.index("`tests/test_integrity.py` gives the entry points"):]
+    sentence = sentence[:sentence.index("`test_the_reliability_doc_counts_the_tests`")]
+    counts = {name: int(n) for n, name in re.findall(r"(\d+) [^`(\d]*\(`([A-Z_]+)`", sentence)}
+    lists = {name: globals()[name] for name in ("BAD_TRAIN", "BAD_FILES", "MEANING", "BAD_EVALUATE",
+                                                "BAD_REPORT", "BAD_RUNS", "UNWRITABLE",
+                                                "WRITE_FAULTS")}
+    assert counts == {name: len(v) for name, v in lists.items()}
+    total = int(re.search(r"gives the entry points (\d+) ", sentence).group(1))
+    assert total == sum(counts.values())
