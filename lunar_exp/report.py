@@ -3,10 +3,10 @@
 
 Reads local run dirs (no wandb server needed): each run's run_info.json (overrides, seed),
 metrics.jsonl and, for a run without recorded overrides, config.yaml; a file it cannot read
-is refused in one line naming it (exit 2). Writes report.md with the comparison table of the reward
-variants (mean +- std over seeds of the last evaluation), learning curves (PNG) and links to
-each run's evaluation videos (videos/), followed by any included Markdown (test-condition
-tables, phase analysis). With --baselines, the nominal posture and the classical controller
+is refused in one line naming it (exit 2). Writes report.md with the comparison table of the
+reward variants (mean +- std over seeds of the last evaluation), learning curves (PNG) and
+links to each run's evaluation videos (videos/), followed by any included Markdown
+(test-condition tables, phase analysis). With --baselines, the nominal posture and the classical controller
 are scored on the runs' own periodic-evaluation episodes and shown as rows beside them."""
 from __future__ import annotations
 

@@ -90,8 +90,8 @@ class BatchedCollector:
 
     def _buffers(self, T: int):
         """numpy arrays [N, T, ...] (cheap per-step writes; wrapped as tensors without a copy)."""
-        arrays = {k: np.empty((self.N, T, *shape), dtype=dtype)
-                  for k, (shape, dtype) in buffer_shapes(self.layout.size, len(self.term_names)).items()}
+        shapes = buffer_shapes(self.layout.size, len(self.term_names))
+        arrays = {k: np.empty((self.N, T, *shape), dtype=dtype) for k, (shape, dtype) in shapes.items()}
         nxt = {k[5:]: v for k, v in arrays.items() if k.startswith("next/")}
         return arrays["observation"], arrays["critic_state"], nxt
 
