@@ -307,6 +307,11 @@ def _refuse(msg: str):
     sys.exit(2)
 
 
+def _cannot_write(e: WriteError):
+    print(f"report: cannot write {e}", file=sys.stderr)
+    sys.exit(3)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):          # one line, exit 2, like every other refusal
         _refuse(message)
@@ -327,9 +332,14 @@ def main(argv=None):
     for path in args.paths:
         if not Path(path).is_dir():
             _refuse(f"{path}: no such directory")
+    included = []
     for inc in args.include:
         if not Path(inc).is_file():
             _refuse(f"--include {inc}: no such file")
+        try:
+            included.append(Path(inc).read_bytes().decode("utf-8"))
+        except (OSError, UnicodeDecodeError) as e:
+            _refuse(f"--include {inc}: unreadable ({getattr(e, 'strerror', None) or 'not UTF-8'})")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         _refuse(f"--out {out}: a file, not a directory")
@@ -354,21 +364,22 @@ def main(argv=None):
         rows, base = baseline_rows(runs, baselines)
         table += "\n".join(rows) + "\n"
         data.update(base)
-    curves(runs, out / "learning_curves.png")
+    try:
+        curves(runs, out / "learning_curves.png")
+    except OSError as e:
+        _cannot_write(WriteError(out / "learning_curves.png", e))
     # The inputs as seen from the report's dir: no absolute path of this machine in report.md.
     sources = ", ".join(os.path.relpath(Path(p).resolve(), out.resolve()) for p in args.paths)
     md = [f"# {args.title}\n", f"{len(runs)} runs from {sources}; "
           "each cell is the mean +- std over seeds of the run's last evaluation.\n", table,
           "![learning curves](learning_curves.png)\n"]
     md.append(video_links(runs, out))
-    for inc in args.include:
-        md.append(Path(inc).read_text())
+    md += included
     try:
         atomic_write(out / "report.md", "\n".join(md))
         atomic_write(out / "report.json", jsonio.dumps(data, indent=2))
     except WriteError as e:
-        print(f"report: cannot write {e}", file=sys.stderr)
-        sys.exit(3)
+        _cannot_write(e)
     print("\n".join(md[:3]))
     return out
 

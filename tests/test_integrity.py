@@ -367,7 +367,8 @@ BAD_REPORT = [(["__TMP__/nope"], "nope"), (["__TMP__/done"], "no run dirs"),
               (["__RUNS__", "--bogus"], "--bogus"),
               (["__RUNS__", "--baselines", "nominal,pid"], "--baselines pid"),
               (["__RUNS__", "--out", "__TMP__/done/report.md"], "report.md: a file, not a directory"),
-              (["__RUNS__", "--out", "__TMP__/done/report.md/sub"], "under __TMP__/done/report.md, a file")]
+              (["__RUNS__", "--out", "__TMP__/done/report.md/sub"], "under __TMP__/done/report.md, a file"),
+              (["__RUNS__", "--include", "__RUNS__/checkpoints/final.pt"], "final.pt: unreadable (not UTF-8)")]
 
 
 def _report(argv, capsys):
@@ -851,3 +852,16 @@ def test_the_reliability_doc_counts_the_tests():
     assert counts == {name: len(v) for name, v in lists.items()}
     total = int(re.search(r"gives the entry points (\d+) ", sentence).group(1))
     assert total == sum(counts.values())
+
+
+def test_the_reliability_doc_states_the_caps_validate_enforces():
+    from lunar_exp import validate as V
+
+    text = " ".join((Path(__file__).parent.parent / "docs" / "reliability.md").read_text().split())
+    for phrase in (f"{V.MAX_PROTRUSIONS} protrusion geoms", f"{V.MAX_ENVS} envs",
+                   f"{V.MAX_HIDDEN} units per layer", f"{V.MAX_THREADS} threads",
+                   f"gravity up to {V.MAX_GRAVITY:g} m/s^2",
+                   f"at most {V.MAX_SUBSTEPS} physics steps per control step",
+                   f"refused above {V.MAX_MEMORY // 2**30} GiB",
+                   f"more than {V.MAX_SWEEP_JOBS:,} jobs"):
+        assert phrase in text, phrase
