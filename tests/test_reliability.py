@@ -160,6 +160,25 @@ def test_a_stop_within_a_batch_drops_it_checkpoints_and_evaluates(tmp_path, monk
 
 
 @pytest.mark.slow
+def test_a_signal_just_after_a_batch_s_row_still_gets_the_stop_s_evaluation(tmp_path, monkeypatch):
+    from lunar_exp.rl.logger import RunLogger
+
+    real = RunLogger.log
+
+    def log(self, row, step, videos=None):
+        real(self, row, step, videos)
+        if row["iteration"] == 1:              # after iteration 1 looked for a stop
+            signal.raise_signal(signal.SIGTERM)
+
+    monkeypatch.setattr(RunLogger, "log", log)
+    summary = run(compose(TINY + ["algo.total_frames=4096"]), tmp_path, progress=False)
+    assert summary["stopped_by"] == "SIGTERM" and summary["iteration"] == 1
+    assert summary["eval/return"] is not None       # evaluated at the next control step
+    rows = [json.loads(l) for l in open(tmp_path / "metrics.jsonl")]
+    assert [(r["iteration"], r["frames"]) for r in rows] == [(1, 512)]
+
+
+@pytest.mark.slow
 def test_a_second_signal_skips_the_stop_s_evaluation(tmp_path, monkeypatch):
     from lunar_exp.rl import runner
 

@@ -217,9 +217,12 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             row.update({f"train/{k}": v for k, v in summarize(finished).items()})
             row["train/recent_return"] = float(np.mean([e["return"] for e in recent])) if recent else None
             row["train/recent_success_rate"] = float(np.mean([e["success"] for e in recent])) if recent else None
-            last = frames >= int(algo_cfg.total_frames) or stop.requested is not None
+            # Read once: a signal from here on is the next control step's (a stop within the
+            # next batch), never a break that skipped this batch's stop evaluation.
+            stopping = stop.requested
+            last = frames >= int(algo_cfg.total_frames) or stopping is not None
             video = None
-            if stop.requested is not None:
+            if stopping is not None:
                 video = stop_evaluation(row)
             elif (cfg.eval.every and iteration % cfg.eval.every == 0) or last:
                 video = evaluate(row, last)
@@ -232,8 +235,8 @@ def train(cfg, run_dir: Path, logger, progress: bool = True) -> dict:
             if cfg.checkpoint.every and iteration % cfg.checkpoint.every == 0:
                 save(f"iter_{iteration:06d}.pt")
             summary = row
-            if stop.requested is not None:
-                stop_reason = stop.requested
+            if stopping is not None:
+                stop_reason = stopping
                 break
     save("last.pt")
     if stop_reason == "total_frames":
