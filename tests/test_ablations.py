@@ -175,8 +175,8 @@ def test_the_study_command_is_checked_arm_by_arm_before_it_runs(capsys):
     take, or a malformed study name, is refused in one line (exit 2) before any job starts."""
     from lunar_exp.cli import _jobs, precheck
 
-    jobs = _jobs(["+ablation=glob(*)", "seed=0,1"])
-    assert sorted(j[0] for j in jobs[:len(ARMS)]) == sorted(f"+ablation={a}" for a in ARMS)
+    jobs = _jobs(["+ablation=glob(*)", "seed=0,1"])           # every arm x every seed
+    assert sorted(j[0] for j in jobs) == sorted(f"+ablation={a}" for a in ARMS for _ in (0, 1))
     for argv, needle in ((["algo.lr=-1"], "algo.lr=-1"), (["study.name=a b"], "study.name")):
         with pytest.raises(SystemExit) as e:
             precheck("config", ["-m", "+ablation=glob(*)", "seed=0,1", *argv])
