@@ -52,9 +52,10 @@ from lunar_exp.sim import names as N
 UNKNOWNS = {
     "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -20.0),     # joint range -90..30
     "robot.nominal_posture_deg.knee_pitch": (-150.0, -5.0, -12.0),  # joint range -180..70
-    # the spring's anchors: on the thigh between the hip axis and the knee; the knee lever
-    # short enough to fit inside the shank's 0.5 m and the PFBM's bracket
-    "robot.spring.thigh_anchor": (0.10, 0.45, 0.17),
+    # the spring's anchors: on the thigh from just outside the hip motor's housing (0.05 m)
+    # to the knee; the knee lever short enough to fit inside the shank's 0.5 m and the PFBM's
+    # bracket
+    "robot.spring.thigh_anchor": (0.05, 0.45, 0.17),
     "robot.spring.shank_anchor": (0.04, 0.20, 0.15),
     # gearbox viscous friction at the joint: 0 (ideal) to 5 N m s/rad (a harmonic drive's
     # no-load loss at the knee's 1000 rpm motor speed, reflected)
@@ -68,8 +69,9 @@ UNKNOWNS = {
     "env.soil.stiffness_modulus": (840.0, 2800.0, 1800.0),           # the soil table
     "env.soil.damping_ratio": (0.05, 1.0, 0.6),
     # where the surface layer starts to compact: above the stance's own pressure at rest
-    # (~0.7 kPa per pad at 200 kg) up to a dense regolith's 10 kPa
-    "env.soil.compaction.yield_pressure": (0.3, 10.0, 2.0),
+    # (~0.7 kPa per pad at 200 kg) up to the ~20 kPa a plate needs to sink the equivalent
+    # stiffness modulus's 840-2800 kPa/m by 1-2 cm (the table's own scale of sinkage)
+    "env.soil.compaction.yield_pressure": (0.3, 20.0, 2.0),
     "env.soil.compaction.viscosity": (0.0, 40.0, 5.0),                # kPa s/m
     # the passive ankle's return stiffness (the paper's pad is passive): from one that lets the
     # pad conform to any contact to one that holds it against its own rocking (the leg
