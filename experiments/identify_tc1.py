@@ -157,8 +157,9 @@ def loss(sim: dict, hw: dict) -> float:
     # at rest, as the hardware is: a hinge on log(speed / REST_SPEED), weight 1
     rest = max(0.0, math.log(sim["rest_speed"] / REST_SPEED)) ** 2
     # feet that settle as the hardware's: a hinge on the most touchdowns of any foot over the
-    # hardware's most (3 in TC1), weight 1
-    hops = max(0.0, math.log(sim["touchdowns"] / hw["touchdowns"])) ** 2
+    # hardware's most (3 in TC1), weight 1; feet that never touch pay nothing here (their
+    # zero FZ already costs them the fit)
+    hops = max(0.0, math.log(max(sim["touchdowns"], 1) / hw["touchdowns"])) ** 2
     return float(fit + rest + hops)
 
 

@@ -55,6 +55,8 @@ def test_gear_ratio_and_loss():
     assert ident.loss(hops, hw) == pytest.approx(math.log(2) ** 2)
     settled = {**ident.scaled(exact, g), "touchdowns": 1}
     assert ident.loss(settled, hw) == pytest.approx(0.0, abs=1e-12)
+    # a stance whose feet never touch (the body lands first) is scored, not a math error
+    assert np.isfinite(ident.loss({**settled, "touchdowns": 0}, hw))
     # a stance still moving at 5 cm/s pays log(10)^2 on top
     moving = {**ident.scaled(exact, g), "rest_speed": 0.05}
     assert ident.loss(moving, hw) == pytest.approx(math.log(10) ** 2)
