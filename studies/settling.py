@@ -20,6 +20,7 @@ import itertools
 import numpy as np
 
 from experiments.common import write_result
+from experiments.test_conditions import RECORD_WHOLE
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
@@ -32,12 +33,11 @@ GRID = {"env.soil.impedance": (0.95, 0.6, 0.3),
         "robot.leg.ankle.damping": (2.0, 20.0),
         "env.soil.compaction.enabled": (False, True),
         "robot.leg.foot_shape": ("cylinder", "ellipsoid")}
-RECORD_WHOLE = ["task.success.terminate=false", "task.limits.lin_acc.abort=1e9",
-                "task.limits.ang_acc.abort=1e9", "task.action.base=nominal"]
 
 
 def landing(over: list[str], steps: int) -> dict:
-    cfg = compose(["scenario=tc1", "randomization=none", *RECORD_WHOLE, *over])
+    cfg = compose(["scenario=tc1", "randomization=none", *RECORD_WHOLE, "task.action.base=nominal",
+                   *over])
     rec = record_episode(cfg, NominalPolicy(), flown_randomization(cfg), seed=0, max_steps=steps)
     touchdowns = T.touchdowns_ms(rec)
     return {"touchdowns": [len(t) for t in touchdowns],

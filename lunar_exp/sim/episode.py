@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 
 from lunar_exp.sim import robot_params as R
-from lunar_exp.sim.surface import (BURIED_DEPTH, soil_friction, soil_stiffness, terrain_height,
-                                   tilt_matrix)
+from lunar_exp.sim.surface import (BURIED_DEPTH, on_pad, soil_friction, soil_stiffness,
+                                   terrain_height, tilt_matrix)
 
 if TYPE_CHECKING:
     from lunar_exp.sim.model import ModelIndex
@@ -162,10 +162,9 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
     k = soil_stiffness(ep.stiffness_modulus, robot_cfg.leg.foot_radius)
     model.geom_solref[idx.terrain] = contact_solref(k, soil_cfg["damping_ratio"], calibration)
     if len(idx.sinkage_dof):
-        c = soil_cfg["compaction"]
-        area = math.pi * robot_cfg.leg.foot_radius**2
-        model.dof_frictionloss[idx.sinkage_dof] = c["yield_pressure"] * 1e3 * area
-        model.dof_damping[idx.sinkage_dof] = c["viscosity"] * 1e3 * area
+        c, r = soil_cfg["compaction"], robot_cfg.leg.foot_radius
+        model.dof_frictionloss[idx.sinkage_dof] = on_pad(c["yield_pressure"], r)
+        model.dof_damping[idx.sinkage_dof] = on_pad(c["viscosity"], r)
 
 
 def start_episode(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, calibration: float,

@@ -27,10 +27,16 @@ def soil_friction(friction_angle_deg) -> np.ndarray:
     return np.tan(np.deg2rad(friction_angle_deg))
 
 
+def on_pad(kpa_per_unit, foot_radius: float) -> np.ndarray:
+    """A soil law in kPa (per m, per m/s, ...) acting on the pad area A = pi r^2, in N (per m,
+    per m/s, ...)."""
+    return np.asarray(kpa_per_unit) * 1e3 * math.pi * foot_radius**2
+
+
 def soil_stiffness(stiffness_modulus_kpa_per_m, foot_radius: float) -> np.ndarray:
     """Foot-soil contact stiffness (N/m) from the equivalent stiffness modulus (kPa/m):
-    pressure p = k_eq z on the pad area A = pi r^2 gives force k_eq A z."""
-    return np.asarray(stiffness_modulus_kpa_per_m) * 1e3 * math.pi * foot_radius**2
+    pressure p = k_eq z on the pad area A gives force k_eq A z."""
+    return on_pad(stiffness_modulus_kpa_per_m, foot_radius)
 
 
 def terrain_height(points_slope: np.ndarray, rocks: np.ndarray) -> np.ndarray:
