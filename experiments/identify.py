@@ -54,8 +54,13 @@ from lunar_exp.sim import names as N
 
 # config key -> (low, high, start), each bound with its reason; those MODEL sets are not fitted
 _UNKNOWNS = {
-    "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -20.0),     # joint range -90..30
-    "robot.nominal_posture_deg.knee_pitch": (-150.0, -5.0, -12.0),  # joint range -180..70
+    # the stance (joint ranges -90..30 and -180..70), started where the tables' peak torques
+    # over FZ place the foot (docs/formulation.md, "The leg's geometry from the tables")
+    "robot.nominal_posture_deg.hip_pitch": (-80.0, 0.0, -55.0),
+    "robot.nominal_posture_deg.knee_pitch": (-150.0, -5.0, -22.0),
+    # the hip link: the pitch axis from on the roll axis to 0.3 m out along it (two 3 kg joint
+    # modules in series, within the body's 0.725 m half size)
+    "robot.leg.hip_pitch_offset": (0.0, 0.3, 0.18),
     # the spring's anchors: on the thigh from just outside the hip motor's housing (0.05 m)
     # to the knee; the knee lever short enough to fit inside the shank's 0.5 m and the PFBM's
     # bracket
@@ -71,7 +76,12 @@ _UNKNOWNS = {
     # or composite with a rim, 0.06-0.25 m radius
     "robot.leg.foot_radius": (0.06, 0.25, 0.15),
     "env.soil.stiffness_modulus": (840.0, 2800.0, 1800.0),           # the soil table
-    "env.soil.damping_ratio": (0.05, 1.0, 0.6),
+    # the soil's elastic part: undamped (all of the landing's loss in the compaction) to critical
+    "env.soil.damping_ratio": (0.0, 1.0, 0.6),
+    # the pad's friction on the soil: its interface friction angle over the soil's internal
+    # one, from a smooth metal plate (0.5) to one as rough as the soil itself (1.0); Potyondy
+    # (1961) measured 0.54-0.76 for steel on dry sand
+    "env.soil.interface_friction": (0.4, 1.0, 0.7),
     # where the surface layer starts to compact: above the stance's own pressure at rest
     # (~0.7 kPa per pad at 200 kg) up to the ~20 kPa a plate needs to sink the equivalent
     # stiffness modulus's 840-2800 kPa/m by 1-2 cm (the table's own scale of sinkage)
@@ -81,10 +91,11 @@ _UNKNOWNS = {
     # table's equivalent stiffness modulus (the pad compacting as stiffly as the soil springs)
     "env.soil.compaction.hardening": (20.0, 2800.0, 500.0),           # kPa/m
     "env.soil.compaction.viscosity": (0.0, 40.0, 5.0),                # kPa s/m
-    # the passive ankle's return stiffness (the paper's pad is passive): from one that lets the
-    # pad conform to any contact to one that holds it against its own rocking (the leg
-    # sensor reads what it transmits as MX, MY)
-    "robot.leg.ankle.stiffness": (20.0, 500.0, 200.0),
+    # the passive ankle's return stiffness (the paper's pad is passive): from a boot that only
+    # holds the 0.6 kg pad level in flight (its weight at 5 cm tips it 0.6 deg at 5 N m/rad)
+    # to one that holds it against its own rocking (the leg sensor reads what it transmits as
+    # MX, MY)
+    "robot.leg.ankle.stiffness": (5.0, 500.0, 200.0),
 }
 # The model identified, besides the unknowns: the compacting regolith's candidate (a yielding
 # soil under a one-contact pad on a stiffer ankle, docs/studies/compacting_regolith.md); empty
@@ -93,7 +104,7 @@ _UNKNOWNS = {
 # fitted free, its thigh anchor went to the housing and the knee motor held 79 N m in flight).
 MODEL = ["env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
          "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6",
-         "robot.spring.thigh_anchor=taut_at_stance"]
+         "robot.spring.thigh_anchor=taut_at_stance", "env.solver.impratio=100"]
 UNKNOWNS = {k: v for k, v in _UNKNOWNS.items() if k not in {m.split("=")[0] for m in MODEL}}
 CONDITIONS = ("tc1", "tc2", "tc3")        # the paper's hardware test conditions (section 8)
 GEAR_BOUNDS = (30.0, 300.0)

@@ -143,10 +143,11 @@ TARGET_BOUNDS = {
     "slope": (-90, True, 90), "protrusion_count": (0, False, None),
     "friction_angle": (0, True, 90), "stiffness_modulus": (0, True, None),
     "initial_gap": (0, True, None), "attitude_jitter": (0, False, 90),
-    "soil_damping_ratio": (0, True, None), "yield_pressure": (0, True, None),
+    "soil_damping_ratio": (0, False, None), "yield_pressure": (0, True, None),
     "soil_viscosity": (0, False, None), "soil_hardening": (0, False, None),
     "motor_damping": (0, False, None),
     "motor_armature": (0, False, None), "ankle_stiffness": (0, False, None),
+    "interface_friction": (0, True, None),
 }
 
 
@@ -367,6 +368,7 @@ def validate(cfg, config_name: str | None = None) -> None:
     _num(cfg, "env.solver.iterations", lo=1, integer=True)
     _num(cfg, "env.solver.ls_iterations", lo=1, integer=True)
     _num(cfg, "env.solver.noslip_iterations", lo=0, integer=True)
+    _num(cfg, "env.solver.impratio", lo=1)
     if env.solver.cone not in ("pyramidal", "elliptic"):
         raise ConfigError(f"env.solver.cone={env.solver.cone!r}: allowed ['pyramidal', 'elliptic']")
     if _pair(env.protrusions.radius, "env.protrusions.radius")[0] <= 0:
@@ -377,6 +379,7 @@ def validate(cfg, config_name: str | None = None) -> None:
         raise ConfigError(f"env.protrusions.height_fraction={[lo, hi]}: a cap height per radius "
                           "in (0, 2] (2: the whole sphere above the surface)")
     _num(cfg, "env.soil.internal_friction_angle", lo=0, hi=90, lo_open=True, hi_open=True)
+    _num(cfg, "env.soil.interface_friction", lo=0, hi=1, lo_open=True)
     _num(cfg, "env.soil.stiffness_modulus", lo=0, lo_open=True)
     _num(cfg, "env.soil.damping_ratio", lo=0)
     _num(cfg, "env.soil.impedance", lo=0, hi=1, lo_open=True, hi_open=True)
@@ -419,6 +422,8 @@ def validate(cfg, config_name: str | None = None) -> None:
     for i, s in enumerate(rob.body.size):
         if isinstance(s, bool) or not isinstance(s, (int, float)) or s <= 0:
             raise ConfigError(f"robot.body.size[{i}]={s}: must be a positive number")
+    # the hip link stays within the body's half size (the legs at its corners)
+    _num(cfg, "robot.leg.hip_pitch_offset", lo=0, hi=0.5 * min(rob.body.size[:2]))
     for k in ("kp", "kd", "torque_limit"):
         _num(cfg, f"robot.pd.{k}", lo=0, lo_open=k != "kd")
     _num(cfg, "robot.spring.stiffness", lo=0)

@@ -98,7 +98,8 @@ def test_physics_draws_reach_the_model_and_leave_the_landings_draws_alone():
     from lunar_exp.sim.model import build_model
 
     drawn = {"motor_armature": [0.5, 3.0], "ankle_stiffness": [30.0, 400.0],
-             "soil_damping_ratio": [0.2, 0.9], "yield_pressure": [2.0, 15.0]}
+             "soil_damping_ratio": [0.2, 0.9], "yield_pressure": [2.0, 15.0],
+             "interface_friction": [0.5, 0.9]}
     cfg = compose(["env.soil.compaction.enabled=true"])
     fixed = plain(cfg.randomization)
     rand = {**fixed, **{k: {"distribution": "uniform", "range": r} for k, r in drawn.items()}}
@@ -121,6 +122,9 @@ def test_physics_draws_reach_the_model_and_leave_the_landings_draws_alone():
     r = cfg.robot.leg.foot_radius
     assert c.model.dof_frictionloss[c.index.sinkage_dof] == pytest.approx(
         [a.yield_pressure * 1000 * math.pi * r * r] * 4)
+    # the pad slides at tan(delta), delta its interface friction angle
+    assert c.model.geom_friction[c.index.terrain, 0] == pytest.approx(
+        math.tan(math.radians(a.friction_angle * a.interface_friction)))
     # the soil's damping: B = 2 zeta sqrt(K) of the direct solref
     k = -c.model.geom_solref[c.index.plane, 0]
     assert -c.model.geom_solref[c.index.plane, 1] == pytest.approx(

@@ -16,6 +16,26 @@ def test_soil_stiffness_is_the_tables_at_every_friction(friction_angle, stiffnes
     assert ratio == pytest.approx(1.0, abs=0.05)
 
 
+# A splayed stance whose feet hold a tangential load at rest (up to ~1.1 x the normal one where
+# the soil's friction lets them).
+TRACTION = ["robot.leg.foot_shape=ellipsoid", "robot.leg.ankle.stiffness=20",
+            "robot.nominal_posture_deg.hip_pitch=-33", "robot.nominal_posture_deg.knee_pitch=-11",
+            "robot.spring.thigh_anchor=taut_at_stance"]
+
+
+@pytest.mark.parametrize("friction_angle", [30.0, 55.0])
+def test_feet_under_traction_stand_at_the_tables_stiffness_with_stiff_friction_rows(friction_angle):
+    cfg = compose(FLAT + TRACTION + ["env.solver.impratio=100"])
+    assert standing_stiffness(cfg, friction_angle, 1500.0) == pytest.approx(1.0, abs=0.05)
+
+
+def test_soft_friction_rows_let_the_traction_move_the_normal_stiffness():
+    # Why env.solver.impratio is high: with MuJoCo's default 1 the noslip pass's friction
+    # forces shift the normal ones (1.2 x the table's at 30 deg, 1.46 x at 45, 0.65 x at 55).
+    cfg = compose(FLAT + TRACTION + ["env.solver.impratio=1"])
+    assert standing_stiffness(cfg, 30.0, 1500.0) - standing_stiffness(cfg, 55.0, 1500.0) > 0.3
+
+
 def test_the_pyramidal_cone_would_couple_stiffness_to_friction():
     # Why env.solver.cone is elliptic: the same calibration on the pyramidal cone.
     cfg = compose(FLAT + ["env.solver.cone=pyramidal"])
@@ -45,18 +65,21 @@ def test_without_noslip_the_feet_creep_down_the_slope():
     assert slip.max() > 5.0
 
 
-def test_leg_sensor_reads_the_legs_wrench_on_the_body_compression_positive():
+@pytest.mark.parametrize("hip_link", [0.0, 0.2])
+def test_leg_sensor_reads_the_legs_wrench_on_the_body_compression_positive(hip_link):
     """Standing at rest, each leg's wrench on the body (its six-axis sensor, negated MuJoCo
     reading) equals the ground's force on its foot plus the leg's weight, moments about the
     mount, in the mount's frame: FZ > 0 under load (and MY = -FZ x the foot's outboard distance,
-    as the paper's negative MY of every leg shows)."""
+    as the paper's negative MY of every leg shows), with the pitch axis on the mount or a hip
+    link out from it."""
     import mujoco
 
     from lunar_exp.analysis.record import Recording
     from lunar_exp.analysis.tables import leg_wrench
     from lunar_exp.sim import names as N
 
-    c, m, d, _ = placed(compose(FLAT), vertical_velocity=0.0, slope=0.0)
+    cfg = compose(FLAT + [f"robot.leg.hip_pitch_offset={hip_link}"])
+    c, m, d, _ = placed(cfg, vertical_velocity=0.0, slope=0.0)
     for _ in range(2000):
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)

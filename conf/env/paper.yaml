@@ -13,7 +13,9 @@ protrusions:
   height_fraction: [0.3, 0.7]  # visible cap height / radius
   placement_radius: 1.2      # m, around the touchdown point, in the slope plane
 soil:                        # regolith, from the paper's soil table (docs/formulation.md)
-  internal_friction_angle: 35.0      # deg; mu = tan(phi). Table value missing: typical lunar 30-50
+  internal_friction_angle: 35.0      # deg, phi. Table value missing: typical lunar 30-50
+  interface_friction: 1.0            # delta / phi: the pad slides at mu = tan(delta), its interface
+                                     # friction angle (0.5-0.9 phi for metal on sand, Potyondy 1961)
   # The nominal soil (randomization=paper draws the table's range): identified on TC1
   # (experiments/identify.py) within the soil table's 840-2800 kPa/m.
   stiffness_modulus: 2767.1979       # kPa/m, equivalent stiffness modulus
@@ -40,6 +42,7 @@ solver:
   iterations: 50
   ls_iterations: 20
   noslip_iterations: 3
+  impratio: 1.0
   integrator: Euler          # the only integrator for which MuJoCo's position actuator is
                              # exactly clip(kp e - kd qdot, +-limit) each physics step
 divergence_velocity: 100.0   # m/s or rad/s: any |qvel| above this ends the episode as physics

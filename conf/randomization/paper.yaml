@@ -24,3 +24,4 @@ soil_hardening:       {distribution: fixed, value: "${env.soil.compaction.harden
 motor_damping:        {distribution: fixed, value: "${robot.motor_damping}"}                  # N m s/rad
 motor_armature:       {distribution: fixed, value: "${robot.motor_armature}"}                 # kg m^2
 ankle_stiffness:      {distribution: fixed, value: "${robot.leg.ankle.stiffness}"}            # N m/rad
+interface_friction:   {distribution: fixed, value: "${env.soil.interface_friction}"}          # delta / phi

@@ -25,6 +25,8 @@ leg:
     damping: 2.0
     range_deg: 30.0          # +- about each axis
   hip_inset: 0.0             # m, hip axes sit at the body's bottom corners
+  hip_pitch_offset: 0.0      # m, the hip-pitch axis outboard of the hip-roll axis and the leg
+                             # sensor, along the roll axis (the hip link; not in Table 1)
 joint_range_deg:             # Table 1
   hip_roll: [-90.0, 90.0]
   hip_pitch: [-90.0, 30.0]

@@ -29,7 +29,8 @@ PHYSICS_KEYS = {"soil_damping_ratio": "env.soil.damping_ratio",
                 "soil_hardening": "env.soil.compaction.hardening",
                 "motor_damping": "robot.motor_damping",
                 "motor_armature": "robot.motor_armature",
-                "ankle_stiffness": "robot.leg.ankle.stiffness"}
+                "ankle_stiffness": "robot.leg.ankle.stiffness",
+                "interface_friction": "env.soil.interface_friction"}
 PHYSICS = tuple(PHYSICS_KEYS)
 # The draw order of the randomization targets: part of the seed's meaning, so fixed here.
 TARGETS = ("total_mass", "inertia_scale", "com_offset", "vertical_velocity",
@@ -107,6 +108,7 @@ class Episode:
     motor_damping: float            # N m s/rad on each motor coordinate (robot.motor_damping)
     motor_armature: float           # kg m^2, reflected rotor inertia (robot.motor_armature)
     ankle_stiffness: float          # N m/rad, the passive ankle's (robot.leg.ankle.stiffness)
+    interface_friction: float       # the pad-soil friction angle over the soil's internal one
 
     @property
     def tilt(self) -> np.ndarray:
@@ -178,7 +180,9 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
         model.geom_size[gid, 0] = rock[3]
         model.geom_rbound[gid] = rock[3]
         model.geom_aabb[gid, 3:] = rock[3]
-    model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle)
+    # the pad slides on the soil at its interface friction angle, a fraction of the soil's own
+    # (docs/formulation.md, "Regolith contact")
+    model.geom_friction[idx.terrain, 0] = soil_friction(ep.friction_angle * ep.interface_friction)
     r = robot_cfg.leg.foot_radius
     k = soil_stiffness(ep.stiffness_modulus, r)
     model.geom_solref[idx.terrain] = contact_solref(k, ep.soil_damping_ratio, calibration)

@@ -192,7 +192,7 @@ def calibrate_contact(model: mujoco.MjModel, robot_cfg, seconds: float = 6.0,
                  soil_damping_ratio=1.0, yield_pressure=1e6, soil_viscosity=0.0,
                  soil_hardening=0.0,
                  motor_damping=robot_cfg.motor_damping, motor_armature=robot_cfg.motor_armature,
-                 ankle_stiffness=robot_cfg.leg.ankle.stiffness)
+                 ankle_stiffness=robot_cfg.leg.ankle.stiffness, interface_friction=1.0)
     apply_episode(model, idx, ep, robot_cfg, calibration=1.0)
     model.geom_solref[idx.terrain] = (-reference_stiffness, -2.0 * math.sqrt(reference_stiffness))
     place_robot(model, data, idx, ep, robot_cfg)

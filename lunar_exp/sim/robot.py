@@ -64,12 +64,18 @@ def build_mjcf(cfg, sinkage: float | None = None, timestep: float = 0.002) -> mj
         hip = torso.add("body", name=f"{name}_hip",
                         pos=(sx * (lx / 2 - leg.hip_inset), sy * (ly / 2 - leg.hip_inset), -lz / 2),
                         quat=(math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)))
-        hip.add("inertial", pos=(0, 0, 0), mass=2 * leg.joint_mass, diaginertia=(small,) * 3)
+        # The hip link: the hip-pitch and knee motors sit on the pitch axis, hip_pitch_offset
+        # outboard of the roll axis and the leg's sensor along it.
+        pitch_axis = (leg.hip_pitch_offset, 0.0, 0.0)
+        hip.add("inertial", pos=pitch_axis, mass=2 * leg.joint_mass, diaginertia=(small,) * 3)
         hip.add("joint", name=f"{name}_hip_roll", type="hinge", axis=(1, 0, 0),
                 range=np.deg2rad(ranges.hip_roll), **motor)
         # Six-axis force/torque sensor at the leg's mount (see names.leg_ft_site).
         hip.add("site", name=N.leg_ft_site(name), size=(0.015,))
-        thigh = hip.add("body", name=f"{name}_thigh")
+        if leg.hip_pitch_offset > 0:
+            hip.add("geom", name=f"{name}_hip_link_geom", type="capsule", size=(leg.link_radius,),
+                    fromto=(0, 0, 0, *pitch_axis), mass=0, contype=0, conaffinity=0)  # visual
+        thigh = hip.add("body", name=f"{name}_thigh", pos=pitch_axis)
         thigh.add("joint", name=f"{name}_hip_pitch", type="hinge", axis=(0, -1, 0),
                   range=np.deg2rad(ranges.hip_pitch), **motor)
         root.contact.add("exclude", body1=torso, body2=thigh)

@@ -25,6 +25,7 @@ class LunarTerrain(composer.Arena):
         opt.iterations = env_cfg.solver.iterations
         opt.ls_iterations = env_cfg.solver.ls_iterations
         opt.noslip_iterations = env_cfg.solver.noslip_iterations
+        opt.impratio = env_cfg.solver.impratio
         root.visual.headlight.ambient = (0.4, 0.4, 0.4)
         d = env_cfg.soil.impedance
         # Terrain geoms take priority in contact mixing, so their friction/solref/solimp (the
