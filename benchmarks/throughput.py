@@ -1,7 +1,8 @@
 """Throughput of the layouts, measured in one run on this machine.
 
   floor       mujoco.rollout of N=64 copies, 10 substeps per control step, PD inside MuJoCo, no
-              task logic, no Python per env (1 and 2 threads): the physics floor
+              task logic, no Python per env (1 and 2 threads): the physics floor; and that
+              of the model identified on TC1 alone (PREVIOUS_MODEL), in the same rounds
   naive       torchrl Collector over one composer env, the paper's [512, 512] actor in the loop
   collector   torchrl Collector over the batched env (N = 16 and 64), the same actor as one
               module (sampling_policy), 1 torch thread while collecting (algo.collect_threads)
@@ -40,6 +41,19 @@ import torch
 
 from lunar_exp.config import compose
 from lunar_exp.rl.algorithms import frames_per_batch
+
+# The model identified on TC1 alone (conf/ up to revision b82e0ff: a cylinder pad on a soft
+# ankle, an elastic soil), as overrides of today's conf: its physics floor is measured in the
+# same run (`floor_fps_previous_model`, `floor_over_previous_model`).
+PREVIOUS_MODEL = [
+    "robot.leg.foot_shape=cylinder", "robot.leg.foot_radius=0.1986", "robot.leg.ankle.stiffness=20.0",
+    "robot.leg.ankle.damping=2.0", "robot.leg.hip_pitch_offset=0.0", "robot.motor_damping=3.5988",
+    "robot.motor_armature=4.9071", "robot.spring.thigh_anchor=0.1698",
+    "robot.spring.shank_anchor=0.1552", "robot.gear_ratio=172.2",
+    "robot.nominal_posture_deg.hip_pitch=-20.3867", "robot.nominal_posture_deg.knee_pitch=-11.6031",
+    "env.soil.stiffness_modulus=2767.1979", "env.soil.damping_ratio=0.601",
+    "env.soil.impedance=0.95", "env.soil.interface_friction=1.0",
+    "env.soil.compaction.enabled=false", "env.solver.impratio=1.0"]
 
 
 def floor_fps(cfg, n_envs: int, nthread: int, steps: int) -> float:
@@ -149,7 +163,7 @@ def main():
     args = p.parse_args()
     q, k = args.quick, 1 if args.quick else args.repeats
     torch.set_num_threads(1)                   # = algo.collect_threads, as while training
-    cfg = compose([])
+    cfg, previous = compose([]), compose(PREVIOUS_MODEL)
     from lunar_exp.envs.batched import BatchedLandingEnv
     from lunar_exp.envs.torchrl_env import ComposerLandingEnv
 
@@ -162,6 +176,7 @@ def main():
     measures = {
         "floor_fps_1thread": lambda: floor_fps(cfg, 64, 1, steps),
         "floor_fps": lambda: floor_fps(cfg, 64, 2, steps),
+        "floor_fps_previous_model": lambda: floor_fps(previous, 64, 2, steps),
         "naive_fps": lambda: collect_fps(torchrl_collector, ComposerLandingEnv(cfg, seed=0),
                                          actor(cfg, False), 400 if q else 2000, 200),
     }
@@ -175,7 +190,8 @@ def main():
     res["batched_fps"] = res["batched_fps_64"]
     for name, num, den in (("batched_over_floor", "batched_fps_64", "floor_fps"),
                            ("batched_over_naive", "batched_fps_64", "naive_fps"),
-                           ("collector_over_floor", "collector_fps_64", "floor_fps")):
+                           ("collector_over_floor", "collector_fps_64", "floor_fps"),
+                           ("floor_over_previous_model", "floor_fps", "floor_fps_previous_model")):
         res[name] = statistics.median(r[num] / r[den] for r in runs)
     # PPO: the paper's 16 envs with the default evaluation cadence, 4 updates (two evaluations
     # at the default eval.every=2); torch threads as configured; median of the rounds.
@@ -204,6 +220,7 @@ def main():
     res["repeats"] = k
     rows = [("physics floor, rollout N=64, 1 thread", "floor_fps_1thread"),
             ("physics floor, rollout N=64, 2 threads", "floor_fps"),
+            ("  same, the model identified on TC1 alone", "floor_fps_previous_model"),
             ("torchrl Collector, one composer env (naive)", "naive_fps"),
             ("torchrl Collector, batched env N=16", "collector_fps_16"),
             ("torchrl Collector, batched env N=64", "collector_fps_64"),
@@ -218,6 +235,7 @@ def main():
         print(f"{label:48s} {res[key]:10.0f}")
     print(f"peak RSS: N=16 {res['rss_mib_16']:.0f} MiB, N=256 {res['rss_mib_256']:.0f} MiB "
           f"({res['rss_envs_mib_16']:.0f} and {res['rss_envs_mib_256']:.0f} MiB above the imports)")
+    print(f"floor / the previous model's = {res['floor_over_previous_model']:.2f}")
     print(f"batched / floor = {res['batched_over_floor']:.2f}   batched / naive = "
           f"{res['batched_over_naive']:.1f}   torchrl Collector / floor = "
           f"{res['collector_over_floor']:.2f}   10 M PPO frames: "

@@ -178,7 +178,9 @@ def test_knee_spring_length_is_the_leg_plane_s_triangle():
     angles = np.radians([0.0, -30.0, -90.0])
     qpos[:, knees] = angles[:, None]
     rec = SimpleNamespace(model=c.model, qpos=qpos)
-    d, b = cfg.robot.leg.thigh_length - cfg.robot.spring.thigh_anchor, cfg.robot.spring.shank_anchor
+    from lunar_exp.sim.robot_params import spring_thigh_anchor
+
+    d, b = cfg.robot.leg.thigh_length - spring_thigh_anchor(cfg.robot), cfg.robot.spring.shank_anchor
     expect = np.sqrt(d * d + b * b - 2 * d * b * np.cos(angles))
     np.testing.assert_allclose(T.spring_length(rec), np.tile(expect[:, None], (1, 4)), atol=1e-9)
     stretch = T.spring_stretch_mm(rec)

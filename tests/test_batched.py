@@ -78,7 +78,8 @@ def test_auto_reset_keeps_the_terminal_observation(make_cfg):
     done = batch["next", "done"][0, :, 0]
     t = int(torch.nonzero(done)[0])                          # step 5 truncates
     terminal, restart = batch["next", "joint_pos"][0, t], batch["joint_pos"][0, t + 1]
-    assert torch.equal(restart, torch.zeros(12))             # a new episode starts at nominal
+    # a new episode starts at nominal (within rounding: the knee spring at its free length)
+    assert torch.allclose(restart, torch.zeros(12), atol=1e-9)
     assert terminal.abs().max() > 1e-3                       # the legs had moved by step 5
     torch.testing.assert_close(terminal, batch["next", "joint_pos"][0, t - 1], atol=0.05, rtol=0)
 

@@ -68,7 +68,7 @@ def test_a_hardening_soil_stops_the_pads_where_the_yield_has_grown_to_their_load
 
 
 def test_without_compaction_there_is_no_sinkage_slide():
-    cfg = compose(["randomization=none"])
+    cfg = compose(["randomization=none", "env.soil.compaction.enabled=false"])
     c, *_ = placed(cfg, total_mass=250.0, vertical_velocity=0.0, slope=0.0, protrusion_count=0)
     assert len(c.index.sinkage_qpos) == 0
 

@@ -31,16 +31,18 @@ def test_feet_under_traction_stand_at_the_tables_stiffness_with_stiff_friction_r
 
 def test_soft_friction_rows_let_the_traction_move_the_normal_stiffness():
     # Why env.solver.impratio is high: with MuJoCo's default 1 the noslip pass's friction
-    # forces shift the normal ones (1.2 x the table's at 30 deg, 1.46 x at 45, 0.65 x at 55).
+    # forces shift the normal ones (on the TRACTION stance 1.2 x the table's at 30 deg, 1.46 x
+    # at 45, 0.65 x at 55).
     cfg = compose(FLAT + TRACTION + ["env.solver.impratio=1"])
-    assert standing_stiffness(cfg, 30.0, 1500.0) - standing_stiffness(cfg, 55.0, 1500.0) > 0.3
+    assert abs(standing_stiffness(cfg, 30.0, 1500.0) - 1.0) > 0.1
 
 
-def test_the_pyramidal_cone_would_couple_stiffness_to_friction():
-    # Why env.solver.cone is elliptic: the same calibration on the pyramidal cone.
+def test_the_pyramidal_cone_would_miss_the_tables_stiffness():
+    # Why env.solver.cone is elliptic: the same calibration on the pyramidal cone reads the
+    # table's stiffness at no friction of the soil's range (impratio 100: 1.7 x at 30 and 45
+    # deg) or only at the one it is calibrated at (impratio 1: 4.5 x at 30 deg, 1.0 x at 45).
     cfg = compose(FLAT + ["env.solver.cone=pyramidal"])
     assert standing_stiffness(cfg, 30.0, 1500.0) > 1.5
-    assert standing_stiffness(cfg, 45.0, 1500.0) == pytest.approx(1.0, abs=0.05)
 
 
 def _settling(cfg):

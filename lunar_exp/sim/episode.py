@@ -246,7 +246,10 @@ def flight_posture(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex,
     knee spring and the ankles pull them off the nominal angles, so the robot is placed in
     this posture (else the feet would drop some centimetres during the fall and touch down
     early and slowly). In free fall gravity acts on nothing relative to the body, so this is
-    the posture at rest without gravity or contact. Leaves `data` to be reset."""
+    the posture at rest without gravity or contact. The regolith's sinkage slides stay at
+    zero: with no soil under the pad there is nothing to compact (a pad that has spun off its
+    ankle on a slide's compliant dry friction would land already sunk). Leaves `data` to be
+    reset."""
     gravity, flags = model.opt.gravity.copy(), model.opt.disableflags
     model.opt.gravity[:] = 0.0
     model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_CONTACT
@@ -254,14 +257,19 @@ def flight_posture(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex,
         mujoco.mj_resetData(model, data)
         data.qpos[idx.joint_qpos] = q_nominal
         data.ctrl[idx.actuators] = motor_targets(q_nominal, idx)
-        for _ in range(int(FLIGHT_SETTLE_S / model.opt.timestep)):
+
+        def step():
             mujoco.mj_step(model, data)
+            data.qpos[idx.sinkage_qpos] = 0.0
+            data.qvel[idx.sinkage_dof] = 0.0
+        for _ in range(int(FLIGHT_SETTLE_S / model.opt.timestep)):
+            step()
         legs = np.ones(model.nv, bool)
         legs[idx.free_dof:idx.free_dof + 6] = False      # the body drifts freely: not the legs
         for _ in range(int((FLIGHT_SETTLE_MAX_S - FLIGHT_SETTLE_S) / model.opt.timestep)):
             if np.abs(data.qvel[legs]).max() < FLIGHT_STILL:
                 break
-            mujoco.mj_step(model, data)
+            step()
         return data.qpos.copy()
     finally:
         model.opt.gravity[:] = gravity
@@ -286,15 +294,22 @@ def place_robot(model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, ep:
     data.qpos[:] = legs
     data.qpos[f:f + 3] = tilt @ np.array([0.0, 0.0, 2.0])
     data.qpos[f + 3:f + 7] = quat
-    r_pad = robot_cfg.leg.foot_radius
+    r_pad, t_pad = robot_cfg.leg.foot_radius, robot_cfg.leg.foot_thickness / 2
     target_gap, speed = release(ep, -model.opt.gravity[2])
     for _ in range(3):  # one pass is exact on a plane; repeat in case a rock lies under a foot
         mujoco.mj_kinematics(model, data)
         soles = data.site_xpos[idx.foot_sites] @ tilt  # world -> slope frame
-        # The sole's lowest rim point: r sin(angle between pad axis and slope normal) lower.
+        # The pad's lowest point below the sole's centre, with a = cos(angle between the pad's
+        # axis and the slope normal): a flat sole's rim r sqrt(1 - a^2) lower; an ellipsoid
+        # (semi-axes r, r, t about its centre t above the sole) sqrt(r^2 (1 - a^2) + t^2 a^2)
+        # below its centre.
         axis_n = data.site_xmat[idx.foot_sites].reshape(-1, 3, 3)[:, :, 2] @ tilt[:, 2]
-        rim = r_pad * np.sqrt(np.clip(1.0 - axis_n**2, 0.0, 1.0))
-        gap = (soles[:, 2] - rim - terrain_height(soles, ep.rocks)).min()
+        sin2 = np.clip(1.0 - axis_n**2, 0.0, 1.0)
+        if robot_cfg.leg.foot_shape == "ellipsoid":
+            below = np.sqrt(r_pad**2 * sin2 + t_pad**2 * axis_n**2) - t_pad * axis_n
+        else:
+            below = r_pad * np.sqrt(sin2)
+        gap = (soles[:, 2] - below - terrain_height(soles, ep.rocks)).min()
         data.qpos[f:f + 3] += tilt[:, 2] * (target_gap - gap)
         if abs(target_gap - gap) < 1e-9:
             break
