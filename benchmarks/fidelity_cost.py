@@ -29,9 +29,10 @@ VARIANTS = {
     "pyramidal cone": ["env.solver.cone=pyramidal"],
     "no noslip pass": ["env.solver.noslip_iterations=0"],
     "impratio 100 (friction rows 100x stiffer)": ["env.solver.impratio=100"],
-    "candidate (ellipsoid, compaction, stiff ankle, impedance 0.6)": [
+    "candidate (ellipsoid, compaction, stiff ankle, impedance 0.6, impratio 100)": [
         "robot.leg.foot_shape=ellipsoid", "env.soil.compaction.enabled=true",
-        "robot.leg.ankle.stiffness=200", "robot.leg.ankle.damping=20", "env.soil.impedance=0.6"],
+        "robot.leg.ankle.stiffness=295", "robot.leg.ankle.damping=20", "env.soil.impedance=0.6",
+        "env.solver.impratio=100"],
 }
 
 

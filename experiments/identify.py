@@ -5,10 +5,12 @@ gear ratio for all); the others are held out, and the JSON reports every conditi
 deviations at the fit.
 
 Unknowns (`UNKNOWNS`, each bound with its reason): the nominal stance (hip and knee pitch),
-the knee spring's anchors, the drive train's damping and reflected inertia, the foot pad's
-radius (its area carries the soil pressure), the soil's stiffness modulus (the soil table's
-840-2800 kPa/m), contact damping ratio, the compaction's yield pressure, hardening and
-viscosity, the ankle's stiffness; the gear ratio in closed form (it only scales motor speed).
+the hip link (the pitch axis's offset from the roll axis and the sensor), the knee spring's
+anchors, the drive train's damping and reflected inertia, the foot pad's radius (its area
+carries the soil pressure), the soil's stiffness modulus (the soil table's 840-2800 kPa/m),
+contact damping ratio and the pad's interface friction, the compaction's yield pressure,
+hardening and viscosity, the ankle's stiffness; the gear ratio in closed form (it only scales
+motor speed).
 Never fitted: anything the paper gives (Table 1, the PD table, masses, the test conditions
 themselves).
 
@@ -102,6 +104,8 @@ _UNKNOWNS = {
 # once conf/ carries it.
 # The spring taut at the stance: Table 1 gives it no preload (docs/studies/compacting_regolith.md:
 # fitted free, its thigh anchor went to the housing and the knee motor held 79 N m in flight).
+# Friction rows at impratio 100: a stance with traction at rest keeps the soil's stiffness
+# (docs/formulation.md, "Friction rows as stiff as the noslip pass holds them").
 MODEL = ["env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
          "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6",
          "robot.spring.thigh_anchor=taut_at_stance", "env.solver.impratio=100"]
