@@ -174,6 +174,13 @@ def validate_randomization(rand, where: str = "randomization"):
             if (lo <= a if open_lo else lo < a) or (b is not None and hi >= b):
                 raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
+    # the pad's own friction angle, friction_angle x interface_friction, stays under 90 deg
+    top = {n: float(rand[n].value if rand[n].distribution == "fixed" else rand[n].range[1])
+           for n in ("friction_angle", "interface_friction")}
+    if top["friction_angle"] * top["interface_friction"] >= 90:
+        raise ConfigError(f"{where}.interface_friction: up to {top['interface_friction']} of a "
+                          f"{top['friction_angle']} deg friction angle is a pad friction angle "
+                          "of 90 deg or more")
 
 
 def _check_protrusion_draws(rand, max_rocks: int, where: str):

@@ -72,6 +72,7 @@ BAD = [
     ("env.backend=gpu", "env.backend"),
     ("env.soil.internal_friction_angle=0", "env.soil.internal_friction_angle"),
     ("env.soil.interface_friction=1.2", "env.soil.interface_friction"),
+    ("randomization.interface_friction.value=2.5", "randomization.interface_friction: up to 2.5"),
     ("env.solver.impratio=0.5", "env.solver.impratio"),
     ("robot.leg.hip_pitch_offset=0.8", "robot.leg.hip_pitch_offset"),
     ("robot.total_mass=-5", "robot.total_mass"),
