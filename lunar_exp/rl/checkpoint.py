@@ -28,7 +28,9 @@ MEANING = ("task.observation.frame", "task.observation.contact_force_threshold",
 # The value a checkpoint from before a key existed was trained with (checkpoint.upgrade).
 LEGACY_DEFAULTS = {"task.action.base": "nominal", "task.action.space": "joints",
                    "task.observation.extra": [], "algo.critic_inputs": "observation",
-                   "algo.matmul_dtype": "float32", "robot.leg.foot_shape": "cylinder"}
+                   "algo.matmul_dtype": "float32", "robot.leg.foot_shape": "cylinder",
+                   "robot.leg.hip_pitch_offset": 0.0, "env.soil.interface_friction": 1.0,
+                   "env.solver.impratio": 1.0}
 GAIN_RANGES = ("stiffness_factor", "damping_factor", "extension_range")   # task.action.gains
 
 
