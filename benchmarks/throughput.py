@@ -42,9 +42,9 @@ import torch
 from lunar_exp.config import compose
 from lunar_exp.rl.algorithms import frames_per_batch
 
-# The model identified on TC1 alone (conf/ up to revision b82e0ff: a cylinder pad on a soft
-# ankle, an elastic soil), as overrides of today's conf: its physics floor is measured in the
-# same run (`floor_fps_previous_model`, `floor_over_previous_model`).
+# The model identified on TC1 alone (a cylinder pad on a soft ankle, an elastic soil: conf/ at
+# revision 36b36b4), as overrides: its physics floor is measured in the same rounds, so a later
+# model's cost reads against it (`floor_fps_previous_model`, `floor_over_previous_model`).
 PREVIOUS_MODEL = [
     "robot.leg.foot_shape=cylinder", "robot.leg.foot_radius=0.1986", "robot.leg.ankle.stiffness=20.0",
     "robot.leg.ankle.damping=2.0", "robot.leg.hip_pitch_offset=0.0", "robot.motor_damping=3.5988",
