@@ -155,6 +155,7 @@ def validate_randomization(rand, where: str = "randomization"):
     for name in rand:
         if name not in E.TARGETS:
             raise ConfigError(f"{where}.{name}: unknown target; known: {list(E.TARGETS)}")
+    highs = {}
     for name in E.TARGETS:
         if name not in rand:
             raise ConfigError(f"{where}.{name}: missing (every target needs an entry)")
@@ -169,17 +170,16 @@ def validate_randomization(rand, where: str = "randomization"):
             if "range" not in spec:
                 raise ConfigError(f"{where}.{name}.range: missing for distribution {kind}")
             lo, hi = _pair(spec.range, f"{where}.{name}.range")
+        highs[name] = float(hi)
         if name in TARGET_BOUNDS:
             a, open_lo, b = TARGET_BOUNDS[name]
             if (lo <= a if open_lo else lo < a) or (b is not None and hi >= b):
                 raise ConfigError(f"{where}.{name}: values {lo}..{hi} outside the allowed "
                                   f"{'(' if open_lo else '['}{a}, {b if b is not None else 'inf'})")
     # the pad's own friction angle, friction_angle x interface_friction, stays under 90 deg
-    top = {n: float(rand[n].value if rand[n].distribution == "fixed" else rand[n].range[1])
-           for n in ("friction_angle", "interface_friction")}
-    if top["friction_angle"] * top["interface_friction"] >= 90:
-        raise ConfigError(f"{where}.interface_friction: up to {top['interface_friction']} of a "
-                          f"{top['friction_angle']} deg friction angle is a pad friction angle "
+    if highs["friction_angle"] * highs["interface_friction"] >= 90:
+        raise ConfigError(f"{where}.interface_friction: up to {highs['interface_friction']} of a "
+                          f"{highs['friction_angle']} deg friction angle is a pad friction angle "
                           "of 90 deg or more")
 
 
