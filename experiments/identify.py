@@ -99,16 +99,9 @@ _UNKNOWNS = {
     # MX, MY)
     "robot.leg.ankle.stiffness": (5.0, 500.0, 200.0),
 }
-# The model identified, besides the unknowns: the compacting regolith's candidate (a yielding
-# soil under a one-contact pad on a stiffer ankle, docs/studies/compacting_regolith.md); empty
-# once conf/ carries it.
-# The spring taut at the stance: Table 1 gives it no preload (docs/studies/compacting_regolith.md:
-# fitted free, its thigh anchor went to the housing and the knee motor held 79 N m in flight).
-# Friction rows at impratio 100: a stance with traction at rest keeps the soil's stiffness
-# (docs/formulation.md, "Friction rows as stiff as the noslip pass holds them").
-MODEL = ["env.soil.compaction.enabled=true", "robot.leg.foot_shape=ellipsoid",
-         "robot.leg.ankle.damping=20.0", "env.soil.impedance=0.6",
-         "robot.spring.thigh_anchor=taut_at_stance", "env.solver.impratio=100"]
+# Model choices to identify under, set over conf/ besides the unknowns: empty while conf/ is the
+# model identified (a candidate's choices go here, e.g. "env.soil.compaction.enabled=true").
+MODEL: list[str] = []
 UNKNOWNS = {k: v for k, v in _UNKNOWNS.items() if k not in {m.split("=")[0] for m in MODEL}}
 CONDITIONS = ("tc1", "tc2", "tc3")        # the paper's hardware test conditions (section 8)
 GEAR_BOUNDS = (30.0, 300.0)

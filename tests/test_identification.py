@@ -12,7 +12,7 @@ from experiments import identify as ident
 from lunar_exp.config import compose
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULT = ROOT / "experiments" / "results" / "identification_tc1.json"
+RESULT = ROOT / "experiments" / "results" / "identification_tc1_tc2.json"
 
 
 def test_conf_carries_the_identified_values():

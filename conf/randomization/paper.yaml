@@ -16,12 +16,15 @@ initial_gap:          {distribution: uniform, range: [0.02, 0.06]}     # m, lowe
 attitude_jitter:      {distribution: uniform, range: [0.0, 2.0]}       # deg of tilt off the slope
 jitter_axis:          {distribution: uniform, range: [-180.0, 180.0]}  # deg, direction of its tilt axis (0: about x)
 # The physics the hardware's tables do not pin (docs/formulation.md, "Physics the tables do
-# not pin"): drawn after the rocks; fixed at the model's nominal values unless said.
+# not pin"): drawn after the rocks. Those the identification's profile leaves flat over its
+# whole search bound (experiments/results/identification_tc1_tc2_profile.json) are drawn over
+# that bound (experiments/identify.py gives each bound's reason); the pinned ones are fixed at
+# the identified values.
 soil_damping_ratio:   {distribution: fixed, value: "${env.soil.damping_ratio}"}
-yield_pressure:       {distribution: fixed, value: "${env.soil.compaction.yield_pressure}"}    # kPa
-soil_viscosity:       {distribution: fixed, value: "${env.soil.compaction.viscosity}"}        # kPa s/m
-soil_hardening:       {distribution: fixed, value: "${env.soil.compaction.hardening}"}        # kPa/m
-motor_damping:        {distribution: fixed, value: "${robot.motor_damping}"}                  # N m s/rad
+yield_pressure:       {distribution: uniform, range: [0.3, 20.0]}      # kPa
+soil_viscosity:       {distribution: uniform, range: [0.0, 40.0]}      # kPa s/m
+soil_hardening:       {distribution: uniform, range: [20.0, 2800.0]}   # kPa/m
+motor_damping:        {distribution: uniform, range: [0.0, 5.0]}       # N m s/rad
 motor_armature:       {distribution: fixed, value: "${robot.motor_armature}"}                 # kg m^2
-ankle_stiffness:      {distribution: fixed, value: "${robot.leg.ankle.stiffness}"}            # N m/rad
+ankle_stiffness:      {distribution: uniform, range: [5.0, 500.0]}     # N m/rad
 interface_friction:   {distribution: fixed, value: "${env.soil.interface_friction}"}          # delta / phi
