@@ -100,8 +100,10 @@ def test_physics_draws_reach_the_model_and_leave_the_landings_draws_alone():
     drawn = {"motor_armature": [0.5, 3.0], "ankle_stiffness": [30.0, 400.0],
              "soil_damping_ratio": [0.2, 0.9], "yield_pressure": [2.0, 15.0],
              "interface_friction": [0.5, 0.9]}
-    cfg = compose(["env.soil.compaction.enabled=true"])
-    fixed = plain(cfg.randomization)
+    cfg = compose([])
+    fixed = {**plain(cfg.randomization),          # every physics target at its nominal value
+             **{k: {"distribution": "fixed", "value": OmegaConf.select(cfg, PHYSICS_KEYS[k])}
+                for k in PHYSICS}}
     rand = {**fixed, **{k: {"distribution": "uniform", "range": r} for k, r in drawn.items()}}
     a = sample_episode(rand, plain(cfg.env), np.random.RandomState(3))
     b = sample_episode(fixed, plain(cfg.env), np.random.RandomState(3))
