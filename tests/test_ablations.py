@@ -11,7 +11,7 @@ from lunar_exp.validate import validate
 PEAK_TERMS = {"lin_acc_barrier", "ang_acc_barrier", "step_peak_lin_acc", "step_peak_ang_acc",
               "peak_growth_lin", "peak_growth_ang", "terminal_peak_lin", "terminal_peak_ang"}
 REWARDS = ["paper", "peak_led", "no_peak", "no_barrier", "no_peak_growth", "no_gating"]
-VARIANTS = ["default", "world_frame", "no_dr", "end_to_end"]
+VARIANTS = ["default", "world_frame", "no_dr", "no_physics_dr", "end_to_end"]
 
 
 def active(cfg):
@@ -41,8 +41,12 @@ def test_variants_change_only_what_they_name():
     """Each variant differs from the default in its own keys alone, and keeps the reward."""
     base = compose([])
     named = {"world_frame": {("task", "observation")}, "end_to_end": {("task", "action")},
-             "no_dr": {("randomization",)}}
+             "no_dr": {("randomization",)}, "no_physics_dr": {("randomization",)}}
     assert compose(["variant=no_dr"]).randomization.total_mass.distribution == "fixed"
+    landing_only = compose(["variant=no_physics_dr"]).randomization
+    assert landing_only.total_mass == base.randomization.total_mass
+    assert landing_only.yield_pressure.distribution == "fixed"
+    assert landing_only.yield_pressure.value == base.env.soil.compaction.yield_pressure
     assert compose(["variant=world_frame"]).task.observation.frame == "world"
     assert compose(["variant=end_to_end"]).task.action.residual is False
     for v, keys in named.items():
@@ -98,7 +102,8 @@ def test_every_variant_scores_the_same_evaluation_episodes(scenario):
         return episode_parameters(eps)
 
     default = drawn([])
-    for over in (["variant=no_dr"], ["variant=world_frame"], ["randomization=none"],
+    for over in (["variant=no_dr"], ["variant=no_physics_dr"], ["variant=world_frame"],
+                 ["randomization=none"],
                  ["randomization.total_mass.range=[300,301]"]):
         np.testing.assert_array_equal(drawn(over), default, err_msg=str(over))
     if scenario == "random":
@@ -112,6 +117,8 @@ def test_every_variant_scores_the_same_evaluation_episodes(scenario):
 ARMS = {"full": set(), "no_peak": {"reward"}, "no_barrier": {"reward"},
         "no_peak_growth": {"reward"}, "no_gating": {"reward"},
         "world_frame": {"task.observation.frame"}, "no_dr": {"randomization"},
+        "no_physics_dr": {f"randomization.{k}" for k in ("yield_pressure", "soil_viscosity",
+                          "soil_hardening", "motor_damping", "ankle_stiffness")},
         "end_to_end": {"task.action"},
         "paper_formulation": {"reward", "task.action.base", "algo.critic_inputs", "algo.kl_stop"}}
 
