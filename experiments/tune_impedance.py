@@ -31,10 +31,10 @@ from lunar_exp.task.control import GAINS
 BOUNDS = {                                  # gain: (low, high)
     "stiffness_scale": (0.5, 3.0),
     "damping_scale": (0.2, 3.0),
-    "extension": (-0.05, 0.10),
+    "extension": (-0.10, 0.10),
     "retraction": (0.0, 0.9),
     "retraction_start": (0.5, 0.8),
-    "attitude_gain": (-1.0, 3.0),
+    "attitude_gain": (-1.0, 6.0),
     "attitude_rate_gain": (-0.3, 0.6),
 }
 assert tuple(BOUNDS) == GAINS
