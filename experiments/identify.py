@@ -63,10 +63,11 @@ _UNKNOWNS = {
     # the hip link: the pitch axis from on the roll axis to 0.3 m out along it (two 3 kg joint
     # modules in series, within the body's 0.725 m half size)
     "robot.leg.hip_pitch_offset": (0.0, 0.3, 0.18),
-    # the spring's anchors: on the thigh from just outside the hip motor's housing (0.05 m)
-    # to the knee; the knee lever short enough to fit inside the shank's 0.5 m and the PFBM's
-    # bracket
-    "robot.spring.thigh_anchor": (0.05, 0.45, 0.17),
+    # the spring's knee lever, short enough to fit inside the shank's 0.5 m and the PFBM's
+    # bracket. Its thigh anchor is not an unknown: conf/ puts the spring at its free length in
+    # the stance (taut_at_stance), Table 1 giving it no preload; fitted free (0.05-0.45 m), it
+    # went to the housing and the knee motor held 79 N m in flight
+    # (docs/studies/compacting_regolith.md)
     "robot.spring.shank_anchor": (0.04, 0.20, 0.15),
     # gearbox viscous friction at the joint: 0 (ideal) to 5 N m s/rad (a harmonic drive's
     # no-load loss at the knee's 1000 rpm motor speed, reflected)

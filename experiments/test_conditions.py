@@ -5,9 +5,10 @@ foot beside the hardware's; the peak wrench at each leg's six-axis sensor; the a
 far each knee spring stretches (the paper gives no measurement of it).
 
 One deterministic episode per condition: randomization=none (the nominal soil, inertia and
-touchdown gap of conf/env and conf/robot, the values identified on TC1) with the condition's
+touchdown gap of conf/env and conf/robot, the values identified) with the condition's
 mass, velocities and slope, recorded whole (8 s: no success end, no acceleration abort).
-TC1 is the identification condition (experiments/identify.py); TC2 and TC3 are held out.
+The conditions the identification fitted (experiments/results/IDENTIFICATION) are marked
+"identification", the others "held out".
 
 Run: python -m experiments.test_conditions --policy nominal --out experiments/results
      python -m experiments.test_conditions --policy checkpoint --checkpoint PATH --out DIR
@@ -19,11 +20,12 @@ tc1|tc2|tc3 -> hip_roll|hip_pitch|knee_pitch -> speed|torque -> {"leg1": %, "max
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
 
-from experiments.common import write_result
+from experiments.common import RESULTS, write_result
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
@@ -35,7 +37,17 @@ SCENARIOS = ("tc1", "tc2", "tc3")
 # no success end and no acceleration abort (the peaks are reported, not acted on).
 RECORD_WHOLE = ["task.success.terminate=false", "task.limits.lin_acc.abort=1e9",
                 "task.limits.ang_acc.abort=1e9"]
-ROLE = {"tc1": "identification", "tc2": "held out", "tc3": "held out"}
+# The identification conf/ carries (tests/test_identification.py): the conditions it fitted.
+IDENTIFICATION = "identification_tc1_tc2.json"
+FITTED = tuple(json.loads((RESULTS / IDENTIFICATION).read_text())["fit_on"])
+ROLE = {sc: "identification" if sc in FITTED else "held out" for sc in SCENARIOS}
+
+
+def roles_line() -> str:
+    fitted = [sc.upper() for sc in SCENARIOS if ROLE[sc] == "identification"]
+    held = [sc.upper() for sc in SCENARIOS if ROLE[sc] == "held out"]
+    return (f"{' and '.join(fitted)} identified the unknowns (experiments/results/"
+            f"{IDENTIFICATION}); {' and '.join(held) or 'none'} held out.")
 
 
 def load(policy: str, checkpoint: str | None):
@@ -51,8 +63,7 @@ def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
     parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
              "One deterministic episode per condition (randomization=none with the condition's "
              "mass, velocities and slope; seed %d; the whole 8 s: no success end, no acceleration abort). Legs 1-4 of the paper are our fl, fr, rl, rr. "
-             "TC1 identified the unknowns (experiments/identify.py); TC2 and TC3 are held "
-             "out. The leg sensor sits at the leg's mount on the body, as the paper's evidently "
+             f"{roles_line()} The leg sensor sits at the leg's mount on the body, as the paper's evidently "
              "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
              "the paper's attitude is the rig's absolute orientation, ours is relative to the "
              "world.\n" % seed]
