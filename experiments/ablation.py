@@ -78,7 +78,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def all_arms() -> list[str]:
-    return sorted(p.stem for p in ARMS_DIR.glob("*.yaml"))
+    """Every arm of conf/ablation/, the reference first: its runs train first, so that every
+    arm finished after it can be compared as the study goes."""
+    rest = sorted(p.stem for p in ARMS_DIR.glob("*.yaml") if p.stem != REFERENCE)
+    return [REFERENCE, *rest]
 
 
 def _ints(text: str, what: str) -> list[int]:

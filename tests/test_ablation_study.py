@@ -180,6 +180,18 @@ def _args(tmp_path, *extra):
                            str(tmp_path / "runs"), "--out", str(tmp_path / "out"), *extra])
 
 
+def test_every_arm_is_the_files_of_conf_ablation_with_the_reference_first(tmp_path):
+    """--arms all: every arm, `full` first, so its runs train first and every arm that
+    finishes after them can be compared while the study goes on."""
+    from experiments import ablation
+    from lunar_exp.config import CONF_DIR
+
+    arms = ablation.parse(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]).arms
+    assert arms[0] == "full" and sorted(arms) == sorted(
+        p.stem for p in (CONF_DIR / "ablation").glob("*.yaml"))
+    assert ablation.train_command(_args(tmp_path))[4] == "+ablation=full,no_peak"
+
+
 def test_the_report_refuses_to_compare_other_episodes(tmp_path, capsys):
     from experiments import ablation
 
