@@ -33,7 +33,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDERS = ("experiments/results", "studies/results", "benchmarks/results")
-HEADLINE = "benchmarks/results/sb3_lr3e-4.json"     # the current headline (README's table)
+# The README's headline: the ablation study's reference arm (the default run over its seeds)
+# beside both baselines, from the study's report.
+HEADLINE = "experiments/results/ablation/report.json"
 HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"
 ABLATION = "experiments/results/ablation/report.json"   # the ablation study (README's table)
 ABLATION_BEGIN, ABLATION_END = "<!-- ablation:begin -->", "<!-- ablation:end -->"
@@ -330,11 +332,32 @@ HEADLINE_COLUMNS = ("success", "median_peak_lin", "lin_within", "median_peak_ang
 LEGACY_VARIANT_NAMES = {"paper": "default"}
 
 
+_HEADLINE_HEAD = ["| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
+                  "median peak ang (rad/s^2) | peak ang <= 12 |", "|---" * 7 + "|"]
+
+
+def render_study_headline(report: dict) -> str:
+    """The headline table of an ablation report (experiments/ablation.py's JSON): per scenario
+    the baselines, then the reference arm, the default run (mean ± std over its seeds)."""
+    lines = list(_HEADLINE_HEAD)
+    ref = report["reference"]
+    for scenario, episodes in report["study"]["episodes"].items():
+        rows = {b: {c: [per[scenario][c]] for c in HEADLINE_COLUMNS}
+                for b, per in report["baselines"].items()}
+        mine = report["arms"][ref][scenario]
+        seeds = len(mine[HEADLINE_COLUMNS[0]]["per_seed"])
+        rows[f"default ({seeds} seeds)"] = {c: list(mine[c]["per_seed"].values())
+                                            for c in HEADLINE_COLUMNS}
+        for name, r in rows.items():
+            lines.append(f"| {scenario} ({episodes}) | {name} | "
+                         + " | ".join(_fmt(r[c]) for c in HEADLINE_COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def render_headline(result: dict) -> str:
     """The headline table of a headline result (experiments/headline.py's JSON): per scenario
     the baselines, then each learned variant (mean ± std over its seeds)."""
-    lines = ["| scenario | policy | success | median peak lin (m/s^2) | peak lin <= 2.0 | "
-             "median peak ang (rad/s^2) | peak ang <= 12 |", "|---" * 7 + "|"]
+    lines = list(_HEADLINE_HEAD)
     for scenario, episodes in result["scenarios"].items():
         rows = {b: {c: [v[c]] for c in HEADLINE_COLUMNS}
                 for b, v in result["baselines"][scenario].items()}
@@ -350,8 +373,20 @@ def render_headline(result: dict) -> str:
 
 
 def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
-    """The README's headline table (between its markers) from a headline result JSON."""
-    return render_headline(json.loads(Path(path).read_text()))
+    """The README's headline table (between its markers) from a current ablation report (its
+    reference arm) or headline result JSON; a line saying there is none otherwise (no stale
+    numbers)."""
+    path = Path(path)
+    shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+    if not path.is_file():
+        return (f"No current result: `python -m experiments.ablation` writes `{shown}`, "
+                "then `python -m lunar_exp.results --readme` this table.\n")
+    result = json.loads(path.read_text())
+    prov = result.get("provenance") or {}
+    if prov.get("status") != "current":
+        return (f"`{shown}` is {prov.get('status') or 'without provenance'} (revision "
+                f"{prov.get('revision')}): not shown.\n")
+    return render_study_headline(result) if "reference" in result else render_headline(result)
 
 
 def render_ablation(report: dict) -> str:

@@ -195,14 +195,35 @@ def test_the_headline_table_renders_baselines_and_seeds():
 def test_the_readme_headline_table_is_generated_from_the_headline_result():
     readme = (ROOT / "README.md").read_text()
     block = R.readme_block(readme)
-    if block is None:
-        pytest.skip(f"README.md has no {R.HEADLINE_BEGIN} ... {R.HEADLINE_END} markers: "
-                    "nothing to compare (python -m lunar_exp.results --readme fills them)")
+    assert block is not None, f"README.md has no {R.HEADLINE_BEGIN} ... {R.HEADLINE_END} markers"
     assert block == R.headline_table(ROOT / R.HEADLINE), (
         "README's headline table differs from the headline result; run "
         "python -m lunar_exp.results --readme")
     prov = R.read_provenance(ROOT / R.HEADLINE)
-    assert prov and prov["status"] == "current"
+    assert prov is None or prov["status"] == "current" or "not shown" in block
+
+
+def test_the_headline_is_the_study_s_reference_arm_beside_the_baselines(tmp_path):
+    """From an ablation report: the baselines, then `full` as the default run over its
+    seeds; a report that is not current shows no numbers."""
+    report = _ablation_report()
+    for per in report["baselines"]["impedance"].values():
+        per.update({"lin_within": 0.1, "median_peak_ang": 7.0, "ang_within": 0.9})
+    for arm in report["arms"].values():
+        for per in arm.values():
+            for c in ("lin_within", "median_peak_ang", "ang_within"):
+                per[c] = per["median_peak_lin"]
+    lines = R.render_study_headline(report).splitlines()
+    assert lines[2] == "| random (256) | impedance | 0.99 | 3.04 | 0.10 | 7.00 | 0.90 |"
+    assert lines[3] == ("| random (256) | default (2 seeds) | 1.00 ± 0.00 | "
+                        + " | ".join(["2.60 ± 0.00"] * 4) + " |")
+    assert lines[5].startswith("| tc3 (64) | default (2 seeds) | 1.00 ± 0.00 | 4.20")
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(report))
+    assert R.headline_table(path) == R.render_study_headline(report)
+    path.write_text(json.dumps({**report, "provenance": {"status": "history", "revision": "x"}}))
+    assert "not shown" in R.headline_table(path) and "2.60" not in R.headline_table(path)
+    assert R.headline_table(tmp_path / "none.json").startswith("No current result")
 
 
 def test_the_readme_block_is_rewritten_between_its_markers():
