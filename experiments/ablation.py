@@ -494,6 +494,30 @@ def paired(args, arms: dict, evals: dict, limits) -> dict:
     return out
 
 
+CONTROLLER = "impedance"            # the classical baseline the default run must beat
+MIN_SUCCESS = 0.95
+
+
+def against_controller(args, names: list[str], evals: dict, limits) -> dict:
+    """Whether each of the reference arm's seeds lands at least MIN_SUCCESS of the test
+    episodes and has a lower median episode-peak linear acceleration than the controller on the
+    same episodes, on every scenario."""
+    per_seed = {}
+    for n in names:
+        per_seed[n] = {}
+        for sc in args.episodes:
+            mine, ctrl = scores(evals[n, sc], limits), scores(evals[CONTROLLER, sc], limits)
+            per_seed[n][sc] = {"success": mine["success"],
+                               "median_peak_lin": mine["median_peak_lin"],
+                               "controller_median_peak_lin": ctrl["median_peak_lin"],
+                               "met": bool(mine["success"] >= MIN_SUCCESS and
+                                           mine["median_peak_lin"] < ctrl["median_peak_lin"])}
+    return {"criterion": f"success >= {MIN_SUCCESS} and median episode-peak linear acceleration "
+                         f"below {CONTROLLER}'s, on every scenario, in every seed",
+            "met": bool(names) and all(c["met"] for per in per_seed.values() for c in per.values()),
+            "per_seed": per_seed}
+
+
 def phases(args, groups: dict, evals: dict, control_dt: float) -> dict:
     """policy -> scenario -> phase -> share of episodes reaching it and, over those, the mean
     of each PHASE_COLUMNS entry: mean +- std over the policy's seeds."""
@@ -624,6 +648,17 @@ def markdown(args, report: dict, command: str, limits) -> str:
             md.append(f"| {arm} | {seeds} | "
                       + " | ".join(_cell(per[sc][k], fmt) for k, _, _, _, _, fmt in METRICS) + " |")
         md.append("")
+    ac = report["against_controller"]
+    md += [f"## `{REFERENCE}` against the controller, seed by seed\n",
+           f"Criterion: {ac['criterion']}: **{'met' if ac['met'] else 'not met'}**.\n",
+           "| run | " + " | ".join(f"{sc}: success, median peak lin (controller's)"
+                                  for sc in args.episodes) + " |",
+           "|---" * (len(args.episodes) + 1) + "|"]
+    for name, per in ac["per_seed"].items():
+        md.append(f"| {name} | " + " | ".join(
+            f"{c['success']:.2f}, {c['median_peak_lin']:.2f} ({c['controller_median_peak_lin']:.2f})"
+            f"{'' if c['met'] else ' **not met**'}" for c in per.values()) + " |")
+    md.append("")
     md.append(f"## Paired difference to `{REFERENCE}` (arm − {REFERENCE}; 95 % bootstrap "
               f"interval over the test episodes and the seeds, {args.bootstrap} replicates)\n")
     for sc in args.episodes:
@@ -731,6 +766,7 @@ def report(args, runs: dict, evals: dict, command: str) -> dict:
               "episodes_hash": hashes, "runs": data["runs"], "baselines": data["baselines"],
               "arms": per_arm(args, arms, evals, limits),
               "paired": paired(args, arms, evals, limits),
+              "against_controller": against_controller(args, arms[REFERENCE], evals, limits),
               "phases": phases(args, {**{b: [b] for b in BASELINES}, **arms}, evals,
                                float(base.env.control_timestep))}
     out = Path(args.out)

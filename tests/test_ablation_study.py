@@ -363,6 +363,15 @@ def test_the_report_compares_like_with_like(tiny_study):
         assert (tmp / "out" / png).stat().st_size > 10_000
     table = render_ablation(report)
     assert "| full (reference) | 1 |" in table and "| no_peak | 1 |" in table
+    # the default run against the controller, seed by seed, on the same episodes
+    ac = report["against_controller"]["per_seed"]
+    assert set(ac) == {"full-s0"} and set(ac["full-s0"]) == {"random", "tc1", "tc2", "tc3"}
+    for sc, c in ac["full-s0"].items():
+        assert c["controller_median_peak_lin"] == report["baselines"]["impedance"][sc][
+            "median_peak_lin"]
+        assert c["met"] == (c["success"] >= 0.95 and c["median_peak_lin"]
+                            < c["controller_median_peak_lin"])
+    assert report["against_controller"]["met"] == all(c["met"] for c in ac["full-s0"].values())
 
 
 @pytest.mark.slow
