@@ -35,7 +35,7 @@ partly luck. Two measures of it:
 
 Usage: python -m studies.oracle [--family gains|schedule] [--episodes 64]
        [--population 32] [--generations 8] [--workers 2] [--control-episodes 16]
-       [--control-sigma 0.01] [--neighbours 32] [--checkpoint policies/residual_impedance.pt]
+       [--control-sigma 0.01] [--neighbours 32] [--checkpoint policies/residual_rollout32k.pt]
        [--out studies/results] [--runs runs]
 Writes OUT/oracle_<family>.{json,md} (with their provenance); finished episodes are cached in
 RUNS/oracle_<family>/episodes.json, so a stopped study resumes.
@@ -277,7 +277,7 @@ def main(argv=None):
     p.add_argument("--control-episodes", type=int, default=16, help="0: no control")
     p.add_argument("--neighbours", type=int, default=32,
                    help="candidates per neighbourhood (0: none)")
-    p.add_argument("--checkpoint", default="policies/residual_impedance.pt",
+    p.add_argument("--checkpoint", default="policies/residual_rollout32k.pt",
                    help="a learned policy scored on the same episodes ('': none)")
     add_output_options(p, runs=True)
     args = p.parse_args(argv)
