@@ -6,11 +6,10 @@
 # 32 episodes; tests/test_impedance.py checks these values against it). The PD's own gains
 # (1, 1, 0, 0, -, 0, 0) are the nominal posture.
 name: impedance
-stiffness_scale: 2.4202       # rho: the spring, x the PD's Kp
-damping_scale: 1.9622         # eta: the damper, x the PD's Kd
-extension: -0.05              # m: every leg lengthened along the body's vertical (at its bound:
-                              # a shorter, stiffer leg)
-retraction: 0.3028            # beta: share of the body's descent below retraction_start by which
-retraction_start: 0.6085      # m of clearance: every leg's target shortens (velocity matching)
-attitude_gain: 2.5357         # m of leg extension per m of corner height error
-attitude_rate_gain: -0.1537   # s: the same per m/s of corner height rate
+stiffness_scale: 0.8914       # rho: the spring, x the PD's Kp
+damping_scale: 1.4613         # eta: the damper, x the PD's Kd
+extension: -0.0842            # m: every leg lengthened (< 0: shortened) along the body's vertical
+retraction: 0.3159            # beta: share of the body's descent below retraction_start by which
+retraction_start: 0.5552      # m of clearance: every leg's target shortens (velocity matching)
+attitude_gain: 4.2149         # m of leg extension per m of corner height error
+attitude_rate_gain: -0.1094   # s: the same per m/s of corner height rate
