@@ -20,7 +20,7 @@ scored like with like, in one report and one wandb group (method: docs/ablation.
 
 Run: python -m experiments.ablation [--arms A,B,...] [--seeds 0,1,2] [--launcher joblib]
      [--jobs 2] [--episodes random=256,tc1=64,tc2=64,tc3=64] [--name ablation] [--runs DIR]
-     [--out DIR] [--bootstrap 2000] [--no-train] [train overrides ...]
+     [--out DIR] [--bootstrap 2000] [--no-train] [--ship NAME] [train overrides ...]
 Run again on a finished study it trains nothing and rewrites the same report. The README's
 table comes from OUT/report.json: python -m lunar_exp.results --readme.
 """
@@ -49,6 +49,9 @@ EVAL_SEED = 0
 OWNED = ("seed", "study.", "resume", "ablation", "hydra.sweep.", "hydra/launcher",
          "hydra.launcher.n_jobs")
 POLL_S = 10.0
+CONTROLLER = "impedance"            # the classical baseline the default run must beat
+MIN_SUCCESS = 0.95
+POLICIES = ROOT / "policies"
 # (key, label, per-episode value, statistic, higher is better, format); the limits: conf/task.
 METRICS = (
     ("success", "success", "success", "mean", True, "{:.2f}"),
@@ -121,6 +124,10 @@ def parse(argv):
     p.add_argument("--out", type=Path, help="its results (default: experiments/results/NAME)")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates")
     p.add_argument("--no-train", action="store_true", help="score and report the finished runs")
+    p.add_argument("--ship", metavar="NAME", help=f"after the report: {REFERENCE}'s seed landing "
+                   f">= {MIN_SUCCESS} of the first scenario's test episodes with the lowest median "
+                   "peak there, its best.pt as policies/NAME.pt, named in policies/README.md "
+                   "(refused if policies/NAME.pt exists)")
     p.add_argument("overrides", nargs="*", help="train overrides for every run (e.g. "
                    "+experiment=smoke); keys the study sets itself are refused")
     args = p.parse_args(argv)
@@ -157,6 +164,12 @@ def parse(argv):
         if key.startswith(OWNED) or key in ("-m", "--multirun"):
             refuse(f"{o}: the study sets {key} itself (--seeds, --arms, --launcher, --jobs, "
                    "--runs)")
+    if args.ship is not None:
+        if not NAME.match(args.ship):
+            refuse(f"--ship {args.ship}: letters, digits, '_', '.' or '-'")
+        if (POLICIES / f"{args.ship}.pt").exists():
+            refuse(f"--ship {args.ship}: policies/{args.ship}.pt exists; move it away (it is in "
+                   "git) or ship under another name")
     args.runs = (args.runs or ROOT / "runs" / args.name).resolve()
     args.out = args.out or RESULTS / args.name
     return args
@@ -494,8 +507,6 @@ def paired(args, arms: dict, evals: dict, limits) -> dict:
     return out
 
 
-CONTROLLER = "impedance"            # the classical baseline the default run must beat
-MIN_SUCCESS = 0.95
 
 
 def against_controller(args, names: list[str], evals: dict, limits) -> dict:
@@ -780,6 +791,42 @@ def report(args, runs: dict, evals: dict, command: str) -> dict:
     return result
 
 
+def ship(args, report: dict, runs: dict, command: str, policies: Path = POLICIES) -> Path:
+    """The reference arm's seed that lands at least MIN_SUCCESS of the first scenario's test
+    episodes with the lowest median episode-peak linear acceleration there (any seed if none
+    does), its best.pt as policies/NAME.pt without the optimizer state, and policies/README.md
+    naming it with its scores beside both baselines'."""
+    from lunar_exp.results import provenance, write_markdown
+    from lunar_exp.rl.checkpoint import policy_only
+
+    first = next(iter(args.episodes))
+    per = report["arms"][REFERENCE][first]
+    success, median = per["success"]["per_seed"], per["median_peak_lin"]["per_seed"]
+    best = min([n for n in success if success[n] >= MIN_SUCCESS] or list(success),
+               key=lambda n: median[n])
+    dst = policy_only(runs[best].best(), Path(policies) / f"{args.ship}.pt")
+    rows = ["| scenario | success | median peak lin (m/s^2) | p95 peak lin | nominal's median | "
+            f"{CONTROLLER}'s median |", "|---|---|---|---|---|---|"]
+    for sc, n in args.episodes.items():
+        mine = report["runs"][best]["scores"][sc]
+        rows.append(f"| {sc} ({n}) | {mine['success']:.2f} | {mine['median_peak_lin']:.2f} | "
+                    f"{mine['p95_peak_lin']:.2f} | "
+                    f"{report['baselines']['nominal'][sc]['median_peak_lin']:.2f} | "
+                    f"{report['baselines'][CONTROLLER][sc]['median_peak_lin']:.2f} |")
+    text = (f"# Shipped policies\n\n`{dst.name}`: the default run, `{best}` of the ablation "
+            f"study `{args.name}` (its `best.pt`, chosen on validation episodes; without the "
+            "optimizer state: it evaluates, exports and renders, it does not resume). Of the "
+            f"`{REFERENCE}` arm's seeds {', '.join(success)}, the one landing at least "
+            f"{MIN_SUCCESS:.0%} of the {first} test episodes with the lowest median episode-peak "
+            f"linear acceleration there. On the study's test episodes "
+            f"([report](../{_shown(args.out)}/report.md)):\n\n" + "\n".join(rows)
+            + f"\n\n`python -m lunar_exp.evaluate checkpoint=policies/{dst.name} scenario=tc3 "
+            f"episodes={args.episodes.get('tc3', 64)}` reproduces its tc3 row.\n")
+    write_markdown(Path(policies) / "README.md", text, provenance(command))
+    print(f"ablation: shipped {best} as {dst}")
+    return dst
+
+
 def main(argv=None) -> int:
     from lunar_exp.results import command_line
     from lunar_exp.study import ENDED
@@ -797,6 +844,8 @@ def main(argv=None) -> int:
 
     write_state(args, state(args, runs, evals, compose([]).task.limits), command)
     result = report(args, runs, evals, command)
+    if args.ship and result:
+        ship(args, result, runs, command)
     diverged = [n for n, r in runs.items() if r.state == "diverged"]
     if diverged:
         print(f"ablation: diverged, not retried: {', '.join(diverged)}", file=sys.stderr)

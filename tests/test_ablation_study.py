@@ -225,6 +225,7 @@ def test_the_report_refuses_to_compare_other_episodes(tmp_path, capsys):
     (["hydra.sweep.dir=x"], "hydra.sweep.dir"),
     (["algo.lr=-1"], "algo.lr=-1"),
     (["+nonsense=1"], "nonsense"),
+    (["--ship", "a b"], "--ship a b"),
 ])
 def test_the_study_refuses_bad_input_in_one_line_before_anything_runs(tmp_path, capsys, argv,
                                                                        needle):
@@ -235,6 +236,21 @@ def test_the_study_refuses_bad_input_in_one_line_before_anything_runs(tmp_path, 
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and needle in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "runs").exists() and not (tmp_path / "out").exists()
+
+
+def test_the_study_never_ships_over_a_shipped_policy(tmp_path, capsys, monkeypatch):
+    from experiments import ablation
+
+    monkeypatch.setattr(ablation, "POLICIES", tmp_path / "policies")
+    (tmp_path / "policies").mkdir()
+    (tmp_path / "policies" / "mine.pt").write_bytes(b"shipped before")
+    with pytest.raises(SystemExit) as e:
+        ablation.main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out"),
+                       "--ship", "mine"])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and "policies/mine.pt exists" in err and len(err.splitlines()) == 1
+    assert (tmp_path / "policies" / "mine.pt").read_bytes() == b"shipped before"
+    assert not (tmp_path / "runs").exists()
 
 
 def test_the_study_never_writes_over_another_study_s_results(tmp_path, capsys):
@@ -372,6 +388,29 @@ def test_the_report_compares_like_with_like(tiny_study):
         assert c["met"] == (c["success"] >= 0.95 and c["median_peak_lin"]
                             < c["controller_median_peak_lin"])
     assert report["against_controller"]["met"] == all(c["met"] for c in ac["full-s0"].values())
+
+
+@pytest.mark.slow
+def test_shipping_copies_the_reference_arm_s_best_seed_and_names_it(tiny_study, tmp_path):
+    from experiments import ablation
+    from lunar_exp.rl.checkpoint import CheckpointError, load
+
+    tmp = tiny_study["tmp"]
+    args = ablation.parse([*TINY, "--runs", str(tmp / "runs"), "--out", str(tmp / "out"),
+                           "--ship", "tiny_policy"])
+    report = json.loads((tmp / "out" / "report.json").read_text())
+    runs = ablation.runs_of(args)
+    dst = ablation.ship(args, report, runs, "the command", policies=tmp_path)
+    assert dst == tmp_path / "tiny_policy.pt"
+    ckpt = load(dst)
+    assert ckpt["extra"]["policy_only"] and ckpt["extra"]["source"] == str(runs["full-s0"].best())
+    assert "optimizer" not in ckpt["state"]
+    text = (tmp_path / "README.md").read_text()
+    assert "`full-s0`" in text and "command: the command" in text
+    tc3 = report["runs"]["full-s0"]["scores"]["tc3"]
+    assert f"| tc3 (2) | {tc3['success']:.2f} | {tc3['median_peak_lin']:.2f} |" in text
+    with pytest.raises(CheckpointError, match="already exists"):
+        ablation.ship(args, report, runs, "again", policies=tmp_path)
 
 
 @pytest.mark.slow
