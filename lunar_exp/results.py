@@ -5,8 +5,9 @@ as its top-level "provenance" key, a Markdown one as its first block (an HTML co
 `key: value` a line, then one human line). The record:
 
     command      the command line that made it (`python -m studies.oracle --family gains`)
-    revision     the git commit it ran on (short hash; "+dirty": tracked files had
-                 uncommitted changes; None outside a git checkout)
+    revision     the git commit it ran on (short hash; "+dirty": tracked files other than
+                 results and prose (NOT_CODE) had uncommitted changes; None outside a git
+                 checkout)
     date         when it was written (ISO 8601, UTC)
     config_hash  sha256 of the resolved config as sorted JSON, first 12 hex digits (None: no
                  single config, or unknown)
@@ -68,9 +69,15 @@ def command_line(argv=None) -> str:
     return shlex.join([*head, *argv[1:]])
 
 
+# What a result does not depend on: a change there leaves the revision clean (a study's
+# state.json rewritten as it goes, a result written beside another, the prose).
+NOT_CODE = (*FOLDERS, "docs", "README.md", "policies/README.md")
+
+
 def revision(root: Path | str | None = None) -> str | None:
     """The short hash of root's git HEAD (default: this checkout), "+dirty" when tracked files
-    have uncommitted changes; None where root is not the top of a git checkout."""
+    other than NOT_CODE have uncommitted changes; None where root is not the top of a git
+    checkout."""
     root = Path(root or ROOT).resolve()
 
     def git(*args: str) -> str:
@@ -81,7 +88,8 @@ def revision(root: Path | str | None = None) -> str | None:
         if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
             return None                        # a folder inside some other checkout
         head = git("rev-parse", "--short", "HEAD")
-        dirty = git("status", "--porcelain", "--untracked-files=no")
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                    *(f":(exclude){p}" for p in NOT_CODE))
     except (OSError, subprocess.SubprocessError):
         return None
     return head + ("+dirty" if dirty else "")

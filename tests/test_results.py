@@ -67,6 +67,15 @@ def test_the_revision_is_dirty_with_uncommitted_tracked_changes_and_none_outside
     assert R.revision(repo) == head
     (repo / "new.txt").write_text("untracked\n")               # untracked: still clean
     assert R.revision(repo) == head
+    for prose in ("docs/x.md", "experiments/results/r.json"):   # results and prose: still clean
+        (repo / prose).parent.mkdir(parents=True, exist_ok=True)
+        (repo / prose).write_text("1\n")
+        _git(repo, "add", prose)
+    _git(repo, "commit", "-q", "-m", "two")
+    head = _git(repo, "rev-parse", "--short", "HEAD")
+    for prose in ("docs/x.md", "experiments/results/r.json"):
+        (repo / prose).write_text("2\n")
+    assert R.revision(repo) == head
     (repo / "a.txt").write_text("2\n")
     assert R.revision(repo) == head + "+dirty"
     assert R.provenance("c", root=repo)["revision"] == head + "+dirty"
