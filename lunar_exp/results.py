@@ -399,18 +399,15 @@ def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
 
 def render_ablation(report: dict) -> str:
     """The README's ablation table of an ablation report (experiments/ablation.py's JSON): per
-    baseline and arm, success on the envelope and the median episode-peak linear acceleration
-    on each scenario, mean ± std over seeds, each arm's verdict against the reference arm."""
+    arm, success on the envelope and the median episode-peak linear acceleration on each
+    scenario, mean ± std over seeds, each arm's verdict against the reference arm (the
+    baselines are the headline's)."""
     scenarios = list(report["study"]["episodes"])
     ref = report["reference"]
     first = scenarios[0]
     lines = [f"| policy | seeds | success ({first}) | "
              + " | ".join(f"median peak lin, {sc} (m/s^2)" for sc in scenarios) + " |",
              "|---" * (len(scenarios) + 3) + "|"]
-    for b, per in report["baselines"].items():
-        lines.append(f"| {b} | - | {per[first]['success']:.2f} | "
-                     + " | ".join(f"{per[sc]['median_peak_lin']:.2f}" for sc in scenarios) + " |")
-
     def cell(arm, sc, key):
         d = report["arms"][arm][sc][key]
         text = _fmt(list(d["per_seed"].values()))
@@ -420,8 +417,11 @@ def render_ablation(report: dict) -> str:
         name = f"{arm} (reference)" if arm == ref else arm
         lines.append(f"| {name} | {per[first]['success']['n']} | {cell(arm, first, 'success')} | "
                      + " | ".join(cell(arm, sc, "median_peak_lin") for sc in scenarios) + " |")
-    if report.get("missing"):
-        lines += ["", f"Incomplete: {', '.join(report['missing'])} not finished."]
+    missing = report.get("missing") or []
+    if missing:
+        which = ", ".join(missing) if len(missing) <= 3 else "the report lists them"
+        lines += ["", f"Incomplete: {len(missing)} of {len(report.get('runs') or missing)} runs "
+                      f"not finished ({which})."]
     return "\n".join(lines) + "\n"
 
 

@@ -266,12 +266,17 @@ def test_the_ablation_table_renders_the_arms_against_the_reference(tmp_path):
     lines = R.render_ablation(_ablation_report()).splitlines()
     assert lines[0] == ("| policy | seeds | success (random) | median peak lin, random (m/s^2) | "
                         "median peak lin, tc3 (m/s^2) |")
-    assert lines[2] == "| impedance | - | 0.99 | 3.04 | 3.04 |"
-    assert lines[3] == "| full (reference) | 2 | 1.00 ± 0.00 | 2.60 ± 0.00 | 4.20 ± 0.00 |"
-    assert lines[4] == ("| no_peak | 2 | 1.00 ± 0.00 (not separable) | 2.90 ± 0.00 (worse) | "
+    assert lines[2] == "| full (reference) | 2 | 1.00 ± 0.00 | 2.60 ± 0.00 | 4.20 ± 0.00 |"
+    assert lines[3] == ("| no_peak | 2 | 1.00 ± 0.00 (not separable) | 2.90 ± 0.00 (worse) | "
                         "4.50 ± 0.00 (worse) |")
-    unfinished = {**_ablation_report(), "missing": ["no_peak-s2"]}
-    assert R.render_ablation(unfinished).splitlines()[-1] == "Incomplete: no_peak-s2 not finished."
+    assert len(lines) == 4                                 # the baselines are the headline's
+    runs = {n: {} for n in ("full-s0", "full-s1", "no_peak-s0", "no_peak-s1", "no_peak-s2")}
+    unfinished = {**_ablation_report(), "missing": ["no_peak-s2"], "runs": runs}
+    assert R.render_ablation(unfinished).splitlines()[-1] == \
+        "Incomplete: 1 of 5 runs not finished (no_peak-s2)."
+    many = {**unfinished, "missing": sorted(runs)[1:]}
+    assert R.render_ablation(many).splitlines()[-1] == \
+        "Incomplete: 4 of 5 runs not finished (the report lists them)."
 
 
 def test_without_a_current_ablation_report_the_table_says_so(tmp_path):
