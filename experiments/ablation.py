@@ -507,8 +507,6 @@ def paired(args, arms: dict, evals: dict, limits) -> dict:
     return out
 
 
-
-
 def against_controller(args, names: list[str], evals: dict, limits) -> dict:
     """Whether each of the reference arm's seeds lands at least MIN_SUCCESS of the test
     episodes and has a lower median episode-peak linear acceleration than the controller on the
