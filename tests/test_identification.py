@@ -105,10 +105,14 @@ def test_profile_tells_a_pinned_unknown_from_a_free_one(monkeypatch):
 
 @pytest.mark.parametrize("flag", ["--refine-from", "--profile-of"])
 def test_an_earlier_fit_of_another_model_is_refused_in_one_line(flag, tmp_path, capsys):
-    """conf/'s identification was fitted without the candidate's MODEL: refining or profiling
-    it with this MODEL would read its values as this model's; refused before any simulation,
-    and so is a file that is not a fit."""
-    for path, says in ((RESULT, "fitted on another model"), (tmp_path / "none.json", "not a fit")):
+    """A fit made under other model choices than conf/ carries (here: without the compaction)
+    would have its values read as this model's: refining or profiling it is refused before any
+    simulation, and so is a file that is not a fit. conf/'s own fit is this model's."""
+    result = json.loads(RESULT.read_text())
+    assert ident.same_model(result["model"]) and set(ident.UNKNOWNS) <= set(result["fitted"])
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({**result, "model": ["env.soil.compaction.enabled=false"]}))
+    for path, says in ((other, "fitted on another model"), (tmp_path / "none.json", "not a fit")):
         with pytest.raises(SystemExit) as e:
             ident.main([flag, str(path), "--out", str(tmp_path)])
         assert e.value.code == 2
