@@ -380,20 +380,29 @@ def render_headline(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
-    """The README's headline table (between its markers) from a current ablation report (its
-    reference arm) or headline result JSON; a line saying there is none otherwise (no stale
-    numbers)."""
+def _current(path: Path | str) -> tuple[dict | None, str]:
+    """A current result JSON, or None and the README line that says why none is shown (no
+    stale numbers)."""
     path = Path(path)
     shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
     if not path.is_file():
-        return (f"No current result: `python -m experiments.ablation` writes `{shown}`, "
-                "then `python -m lunar_exp.results --readme` this table.\n")
+        return None, (f"No current result: `python -m experiments.ablation` writes `{shown}`, "
+                      "then `python -m lunar_exp.results --readme` this table.\n")
     result = json.loads(path.read_text())
     prov = result.get("provenance") or {}
     if prov.get("status") != "current":
-        return (f"`{shown}` is {prov.get('status') or 'without provenance'} (revision "
-                f"{prov.get('revision')}): not shown.\n")
+        return None, (f"`{shown}` is {prov.get('status') or 'without provenance'} (revision "
+                      f"{prov.get('revision')}): not shown; `python -m experiments.ablation` "
+                      "writes a current one.\n")
+    return result, ""
+
+
+def headline_table(path: Path | str = ROOT / HEADLINE) -> str:
+    """The README's headline table (between its markers) from a current ablation report (its
+    reference arm) or headline result JSON; a line saying there is none otherwise."""
+    result, why = _current(path)
+    if result is None:
+        return why
     return render_study_headline(result) if "reference" in result else render_headline(result)
 
 
@@ -427,19 +436,9 @@ def render_ablation(report: dict) -> str:
 
 def ablation_table(path: Path | str = ROOT / ABLATION) -> str:
     """The README's ablation block: the table of the current ablation report, or a line saying
-    that there is none (no stale numbers)."""
-    path = Path(path)
-    shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
-    if not path.is_file():
-        return (f"No current result: `python -m experiments.ablation` writes `{shown}`, "
-                "then `python -m lunar_exp.results --readme` this table.\n")
-    report = json.loads(path.read_text())
-    prov = report.get("provenance") or {}
-    if prov.get("status") != "current":
-        return (f"`{shown}` is {prov.get('status') or 'without provenance'} (revision "
-                f"{prov.get('revision')}): not shown; `python -m experiments.ablation` "
-                "writes a current one.\n")
-    return render_ablation(report)
+    that there is none."""
+    report, why = _current(path)
+    return why if report is None else render_ablation(report)
 
 
 def readme_block(text: str, begin: str = HEADLINE_BEGIN, end: str = HEADLINE_END) -> str | None:
