@@ -24,9 +24,9 @@ max_grad_norm: 0.5
 lr: 3.0e-4                  # not in the paper: SB3's default, whose other defaults the table keeps;
                             # measured against 1e-4 and 1e-3 (docs/studies/rollout_length.md)
 lr_schedule: constant       # constant | linear: lr x (1 - frames / total_frames), to 0 at the end
-total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps (19 updates), 22-24 min
-                            # on 2 CPU cores beside other jobs (the budget: a seed in <= 30 min,
-                            # evaluations included)
+total_frames: 600_000       # not in the paper: ~1,500 episodes of 400 steps (19 updates), ~15 min
+                            # alone on 2 CPU cores, 22-28 two at a time (the budget: a seed in
+                            # <= 30 min, evaluations included)
 critic_inputs: privileged   # privileged (ours, by evidence: docs/formulation.md "Critic inputs"):
                             # the critic also reads the task's state and the episode's parameters
                             # (task/landing CRITIC_STATE; asymmetric actor-critic); the actor never
