@@ -119,3 +119,26 @@ def test_an_earlier_fit_of_another_model_is_refused_in_one_line(flag, tmp_path, 
         err = capsys.readouterr().err.strip().splitlines()[-1]
         assert f"{flag} {path}: {says}" in err
     assert not list(tmp_path.glob("identification_*"))
+
+
+def test_what_the_profile_leaves_open_is_drawn_over_its_search_bound():
+    """conf/randomization/paper.yaml draws each physics target the committed profile does not
+    pin over that unknown's search bound, and fixes each one it pins at the identified value."""
+    from lunar_exp.sim.episode import PHYSICS_KEYS
+
+    profiles = json.loads(RESULT.with_name(RESULT.stem + "_profile.json").read_text())["profiles"]
+    cfg = compose([])
+    drawn = set()
+    for target, key in PHYSICS_KEYS.items():
+        spec = cfg.randomization[target]
+        if key not in profiles:
+            continue
+        if profiles[key]["pinned"]:
+            assert spec.distribution == "fixed", target
+            assert spec.value == pytest.approx(OmegaConf.select(cfg, key)), target
+        else:
+            assert spec.distribution == "uniform", target
+            assert list(spec.range) == list(ident.UNKNOWNS[key][:2]), target
+            drawn.add(target)
+    assert drawn == {"yield_pressure", "soil_viscosity", "soil_hardening", "motor_damping",
+                     "ankle_stiffness"}
