@@ -16,7 +16,7 @@ import argparse
 import json
 import statistics
 
-from benchmarks.throughput import floor_fps
+from benchmarks.throughput import PREVIOUS_MODEL, floor_fps
 from lunar_exp.config import compose
 
 # name -> overrides on the reference model, one fidelity element per row where it can be
@@ -29,10 +29,7 @@ VARIANTS = {
     "pyramidal cone": ["env.solver.cone=pyramidal"],
     "no noslip pass": ["env.solver.noslip_iterations=0"],
     "impratio 100 (friction rows 100x stiffer)": ["env.solver.impratio=100"],
-    "candidate (ellipsoid, compaction, stiff ankle, impedance 0.6, impratio 100)": [
-        "robot.leg.foot_shape=ellipsoid", "env.soil.compaction.enabled=true",
-        "robot.leg.ankle.stiffness=295", "robot.leg.ankle.damping=20", "env.soil.impedance=0.6",
-        "env.solver.impratio=100"],
+    "the model identified on TC1 alone": PREVIOUS_MODEL,
 }
 
 

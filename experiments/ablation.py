@@ -511,16 +511,17 @@ def against_controller(args, names: list[str], evals: dict, limits) -> dict:
     """Whether each of the reference arm's seeds lands at least MIN_SUCCESS of the test
     episodes and has a lower median episode-peak linear acceleration than the controller on the
     same episodes, on every scenario."""
+    ctrl = {sc: scores(evals[CONTROLLER, sc], limits)["median_peak_lin"] for sc in args.episodes}
     per_seed = {}
     for n in names:
         per_seed[n] = {}
         for sc in args.episodes:
-            mine, ctrl = scores(evals[n, sc], limits), scores(evals[CONTROLLER, sc], limits)
+            mine = scores(evals[n, sc], limits)
             per_seed[n][sc] = {"success": mine["success"],
                                "median_peak_lin": mine["median_peak_lin"],
-                               "controller_median_peak_lin": ctrl["median_peak_lin"],
+                               "controller_median_peak_lin": ctrl[sc],
                                "met": bool(mine["success"] >= MIN_SUCCESS and
-                                           mine["median_peak_lin"] < ctrl["median_peak_lin"])}
+                                           mine["median_peak_lin"] < ctrl[sc])}
     return {"criterion": f"success >= {MIN_SUCCESS} and median episode-peak linear acceleration "
                          f"below {CONTROLLER}'s, on every scenario, in every seed",
             "met": bool(names) and all(c["met"] for per in per_seed.values() for c in per.values()),

@@ -34,11 +34,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDERS = ("experiments/results", "studies/results", "benchmarks/results")
+ABLATION = "experiments/results/ablation/report.json"   # the ablation study (README's table)
 # The README's headline: the ablation study's reference arm (the default run over its seeds)
 # beside both baselines, from the study's report.
-HEADLINE = "experiments/results/ablation/report.json"
+HEADLINE = ABLATION
 HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"
-ABLATION = "experiments/results/ablation/report.json"   # the ablation study (README's table)
 ABLATION_BEGIN, ABLATION_END = "<!-- ablation:begin -->", "<!-- ablation:end -->"
 FIELDS = ("command", "revision", "date", "config_hash", "status")
 INDEX = "INDEX.md"
@@ -344,6 +344,12 @@ _HEADLINE_HEAD = ["| scenario | policy | success | median peak lin (m/s^2) | pea
                   "median peak ang (rad/s^2) | peak ang <= 12 |", "|---" * 7 + "|"]
 
 
+def _headline_rows(scenario: str, episodes: int, rows: dict) -> list[str]:
+    """One headline line per policy: name -> column -> its values (one, or one per seed)."""
+    return [f"| {scenario} ({episodes}) | {name} | "
+            + " | ".join(_fmt(r[c]) for c in HEADLINE_COLUMNS) + " |" for name, r in rows.items()]
+
+
 def render_study_headline(report: dict) -> str:
     """The headline table of an ablation report (experiments/ablation.py's JSON): per scenario
     the baselines, then the reference arm, the default run (mean ± std over its seeds)."""
@@ -356,9 +362,7 @@ def render_study_headline(report: dict) -> str:
         seeds = len(mine[HEADLINE_COLUMNS[0]]["per_seed"])
         rows[f"default ({seeds} seeds)"] = {c: list(mine[c]["per_seed"].values())
                                             for c in HEADLINE_COLUMNS}
-        for name, r in rows.items():
-            lines.append(f"| {scenario} ({episodes}) | {name} | "
-                         + " | ".join(_fmt(r[c]) for c in HEADLINE_COLUMNS) + " |")
+        lines += _headline_rows(scenario, episodes, rows)
     return "\n".join(lines) + "\n"
 
 
@@ -374,9 +378,7 @@ def render_headline(result: dict) -> str:
                 name = LEGACY_VARIANT_NAMES.get(variant, variant)
                 rows[f"{name} ({len(per[scenario])} seeds)"] = {
                     c: [v[c] for v in per[scenario].values()] for c in HEADLINE_COLUMNS}
-        for name, r in rows.items():
-            lines.append(f"| {scenario} ({episodes}) | {name} | "
-                         + " | ".join(_fmt(r[c]) for c in HEADLINE_COLUMNS) + " |")
+        lines += _headline_rows(scenario, episodes, rows)
     return "\n".join(lines) + "\n"
 
 
