@@ -625,6 +625,15 @@ def code_changes_between(revs: dict) -> dict:
     return {r: code_changes(first, r, STUDY_CODE) for r in others}
 
 
+def _changes_text(changes: dict) -> str:
+    """code_changes' files, grouped by kind: what changed in code first."""
+    words = {"code": "differ in code in", "comments": "in comments or docstrings only in",
+             "new": "gain", "deleted": "lose"}
+    groups = {k: [f"{f} (+{a} -{d} lines)" for f, (a, d, kind) in changes.items() if kind == k]
+              for k in words}
+    return "; ".join(f"{words[k]} {', '.join(fs)}" for k, fs in groups.items() if fs)
+
+
 def best_checkpoint(curve: list[dict]) -> dict:
     """Where best.pt was written (the periodic evaluation with the highest return, the first of
     equals, as the runner keeps it) and whether that was the run's last evaluation: a run whose
@@ -938,8 +947,10 @@ def markdown(args, report: dict, command: str, limits) -> str:
         md[-1] += (f" From `{first}` to `{rev}`, " + ", ".join(STUDY_CODE) + " "
                    + ("could not be compared in this checkout" if changes is None else
                       "are the same (whitespace aside)" if not changes else
-                      "differ in " + ", ".join(f"{f} (+{a} -{d} lines)"
-                                               for f, (a, d) in changes.items())) + ".")
+                      _changes_text(changes)) + ".")
+    if len(revs) > 1:
+        md[-1] += (" Each record's training config hash is checked against the one its arm "
+                   "and seed resolve to today, so the runs trained under equal configs.")
     md[-1] += "\n"
     if report["missing"]:
         md.append(f"**Incomplete**: not finished yet: {', '.join(report['missing'])}.\n")

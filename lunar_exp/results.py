@@ -98,16 +98,58 @@ def revision(root: Path | str | None = None) -> str | None:
 def code_changes(a: str, b: str, paths=("lunar_exp", "conf"),
                  root: Path | str | None = None) -> dict | None:
     """Files under `paths` that differ between revisions a and b, ignoring whitespace and
-    blank lines: {path: [lines added, lines removed]}; None where git cannot say (no checkout,
-    an unknown or dirty revision)."""
+    blank lines: {path: [lines added, lines removed, kind]}, kind "comments" (the same YAML
+    data or the same Python syntax tree, docstrings aside: only prose changed), "code", "new"
+    or "deleted"; None where git cannot say (no checkout, an unknown or dirty revision)."""
     a, b = (r.removesuffix("+dirty") if r else r for r in (a, b))
+    root = str(Path(root or ROOT))
     try:
-        out = subprocess.run(["git", "-C", str(Path(root or ROOT)), "diff", "--numstat", "-w",
+        out = subprocess.run(["git", "-C", root, "diff", "--numstat", "-w",
                               "--ignore-blank-lines", a, b, "--", *paths],
                              capture_output=True, text=True, check=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError, TypeError):
         return None
-    return {f: [int(x), int(y)] for x, y, f in (line.split("\t", 2) for line in out.splitlines())}
+    return {f: [int(x), int(y), _change_kind(root, a, b, f)]
+            for x, y, f in (line.split("\t", 2) for line in out.splitlines())}
+
+
+def _change_kind(root: str, a: str, b: str, path: str) -> str:
+    """What a change to `path` between revisions a and b is (code_changes' kinds)."""
+    def text(rev):
+        done = subprocess.run(["git", "-C", root, "show", f"{rev}:{path}"],
+                              capture_output=True, text=True, timeout=30)
+        return done.stdout if done.returncode == 0 else None
+
+    import yaml                 # omegaconf's dependency
+
+    old, new = text(a), text(b)
+    if old is None or new is None:
+        return "new" if old is None else "deleted"
+    try:
+        if path.endswith((".yaml", ".yml")):
+            same = yaml.safe_load(old) == yaml.safe_load(new)
+        elif path.endswith(".py"):
+            same = _syntax(old) == _syntax(new)
+        else:
+            same = False
+    except (SyntaxError, ValueError, yaml.YAMLError):
+        same = False
+    return "comments" if same else "code"
+
+
+def _syntax(source: str) -> str:
+    """A Python module's syntax tree without its docstrings: equal for two sources whose
+    code is the same and whose comments or docstrings differ."""
+    import ast
+
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(body, list) and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
 
 
 def config_hash(config) -> str | None:

@@ -490,6 +490,15 @@ def test_best_checkpoint_is_the_first_highest_evaluation_and_says_if_it_was_the_
     assert best_checkpoint([{"frames": 5}]) == {}
 
 
+def test_a_study_of_several_revisions_says_first_what_changed_in_code():
+    from experiments.ablation import _changes_text
+
+    text = _changes_text({"conf/a.yaml": [2, 2, "comments"], "lunar_exp/r.py": [5, 1, "code"],
+                          "conf/b.yaml": [9, 0, "new"]})
+    assert text == ("differ in code in lunar_exp/r.py (+5 -1 lines); in comments or "
+                    "docstrings only in conf/a.yaml (+2 -2 lines); gain conf/b.yaml (+9 -0 lines)")
+
+
 def test_the_answer_table_names_each_verdict_and_success_only_where_it_separates():
     from types import SimpleNamespace
 

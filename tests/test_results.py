@@ -104,9 +104,40 @@ def test_code_changes_name_the_code_files_two_revisions_differ_in(tmp_path):
     (repo / "lunar_exp" / "a.py").write_text("x = 2\n")
     _git(repo, "commit", "-qam", "three")
     three = _git(repo, "rev-parse", "--short", "HEAD")
-    assert R.code_changes(one, three + "+dirty", root=repo) == {"lunar_exp/a.py": [1, 1]}
+    assert R.code_changes(one, three + "+dirty", root=repo) == {
+        "lunar_exp/a.py": [1, 1, "code"]}
     assert R.code_changes(one, "0" * 7, root=repo) is None          # a revision git lacks
     assert R.code_changes(one, None, root=repo) is None
+
+
+def test_code_changes_tell_prose_from_code(tmp_path):
+    repo = tmp_path / "repo"
+    (repo / "conf").mkdir(parents=True)
+    (repo / "lunar_exp").mkdir()
+    _git(repo, "init", "-q")
+    (repo / "conf" / "a.yaml").write_text("# old\nk: 1\n")
+    (repo / "lunar_exp" / "m.py").write_text('"""Old."""\ndef f():\n    """Old."""\n    return 1\n')
+    (repo / "lunar_exp" / "n.py").write_text("y = 1\n")
+    _git(repo, "add", ".")
+    _git(repo, "commit", "-q", "-m", "one")
+    one = _git(repo, "rev-parse", "--short", "HEAD")
+    (repo / "conf" / "a.yaml").write_text("# new words\nk: 1   # same value\n")
+    (repo / "lunar_exp" / "m.py").write_text(
+        '"""New."""\ndef f():  # why\n    """New, longer."""\n    return 1\n')
+    (repo / "lunar_exp" / "n.py").write_text("y = 1  # a comment\nz = 2\n")
+    (repo / "conf" / "b.yaml").write_text("k: 2\n")
+    _git(repo, "add", ".")
+    _git(repo, "commit", "-q", "-m", "two")
+    two = _git(repo, "rev-parse", "--short", "HEAD")
+    kinds = {f: kind for f, (_, _, kind) in R.code_changes(one, two, root=repo).items()}
+    assert kinds == {"conf/a.yaml": "comments", "lunar_exp/m.py": "comments",
+                     "lunar_exp/n.py": "code", "conf/b.yaml": "new"}
+    (repo / "conf" / "a.yaml").write_text("k: 3\n")
+    (repo / "conf" / "b.yaml").unlink()
+    _git(repo, "commit", "-qam", "three")
+    three = _git(repo, "rev-parse", "--short", "HEAD")
+    kinds = {f: kind for f, (_, _, kind) in R.code_changes(two, three, root=repo).items()}
+    assert kinds == {"conf/a.yaml": "code", "conf/b.yaml": "deleted"}
 
 
 def test_markdown_and_json_carry_the_record_first():
