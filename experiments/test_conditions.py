@@ -51,15 +51,23 @@ def roles_line() -> str:
 
 
 def load(policy: str, checkpoint: str | None):
+    """-> (the policy, the overrides its actions need: a checkpoint's own action mapping, e.g.
+    a residual about the nominal posture; none for the baselines)."""
     from lunar_exp.evaluate import load_policy
+    from lunar_exp.rl import checkpoint as ckpt_io
 
-    over = [f"policy={policy}"] if policy != "checkpoint" else ["policy=checkpoint",
-                                                                f"checkpoint={checkpoint}"]
-    return load_policy(compose(over, config_name="evaluate"))[0]
+    if policy != "checkpoint":
+        return load_policy(compose([f"policy={policy}"], config_name="evaluate"))[0], []
+    meaning = ckpt_io.meaning_overrides(ckpt_io.load(Path(checkpoint))["config"])
+    cfg = compose(["policy=checkpoint", f"checkpoint={checkpoint}", *meaning],
+                  config_name="evaluate")
+    return load_policy(cfg)[0], meaning
 
 
 def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
-        max_steps: int | None = None) -> tuple[str, dict]:
+        max_steps: int | None = None, overrides=()) -> tuple[str, dict]:
+    """The tables and data of each condition; `overrides` (load's) give a checkpoint's
+    actions their meaning."""
     parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
              "One deterministic episode per condition (randomization=none with the condition's "
              "mass, velocities and slope; seed %d; the whole 8 s: no success end, no acceleration abort). Legs 1-4 of the paper are our fl, fr, rl, rr. "
@@ -67,10 +75,11 @@ def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
              "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
              "the paper's attitude is the rig's absolute orientation, ours is relative to the "
              "world.\n" % seed]
-    out = {"policy": policy_name, "deviation_pct": {}, "conditions": {}}
+    out = {"policy": policy_name, "overrides": list(overrides), "deviation_pct": {},
+           "conditions": {}}
     for sc in scenarios:
-        cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE]),
-                            policy_name)
+        cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE,
+                                     *overrides]), policy_name)
         rec = record_episode(cfg, policy, flown_randomization(cfg), seed=seed,
                              max_steps=max_steps)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
@@ -105,8 +114,9 @@ def main(argv=None):
     scenarios = args.scenarios.split(",")
     if set(scenarios) - set(SCENARIOS):
         p.error(f"--scenarios: of {', '.join(SCENARIOS)}")
-    md, data = run(args.policy, load(args.policy, args.checkpoint), args.seed, scenarios,
-                   args.max_steps)
+    policy, overrides = load(args.policy, args.checkpoint)
+    md, data = run(args.policy, policy, args.seed, scenarios, args.max_steps, overrides)
+    data["checkpoint"] = args.checkpoint
     write_result("test_conditions", data, md, out=args.out)
 
 

@@ -337,6 +337,23 @@ def test_test_conditions_smoke(tmp_path):
 
 
 @pytest.mark.slow
+def test_test_conditions_run_a_checkpoint_on_the_action_mapping_it_was_trained_with(tmp_path):
+    from experiments import test_conditions
+    from lunar_exp.train import run
+
+    # the default action is a residual about the controller; this one is about the posture
+    run(compose(["+experiment=smoke", "wandb.mode=disabled", "eval.every=0",
+                 "algo.total_frames=1024", "task.action.base=nominal"]), tmp_path / "run",
+        progress=False)
+    ckpt = tmp_path / "run" / "checkpoints" / "final.pt"
+    test_conditions.main(["--policy", "checkpoint", "--checkpoint", str(ckpt), "--scenarios",
+                          "tc1", "--max-steps", "10", "--out", str(tmp_path)])
+    r = _result(tmp_path, "test_conditions")
+    assert "task.action.base=nominal" in r["overrides"] and r["checkpoint"] == str(ckpt)
+    assert list(r["deviation_pct"]) == ["tc1"]
+
+
+@pytest.mark.slow
 def test_phase_analysis_smoke(tmp_path):
     from experiments import phase_analysis
 
