@@ -65,17 +65,21 @@ def load(policy: str, checkpoint: str | None):
 
 
 def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
-        max_steps: int | None = None, overrides=()) -> tuple[str, dict]:
-    """The tables and data of each condition; `overrides` (load's) give a checkpoint's
-    actions their meaning."""
-    parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % policy_name,
+        max_steps: int | None = None, overrides=(), label: str | None = None
+        ) -> tuple[str, dict]:
+    """The tables and data of each condition for policy_name (nominal, impedance or
+    checkpoint: what the env runs, evaluate.policy_config); `overrides` (load's) give a
+    checkpoint's actions their meaning; `label` names the policy in the tables (default:
+    policy_name)."""
+    label = label or policy_name
+    parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % label,
              "One deterministic episode per condition (randomization=none with the condition's "
              "mass, velocities and slope; seed %d; the whole 8 s: no success end, no acceleration abort). Legs 1-4 of the paper are our fl, fr, rl, rr. "
              f"{roles_line()} The leg sensor sits at the leg's mount on the body, as the paper's evidently "
              "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
              "the paper's attitude is the rig's absolute orientation, ours is relative to the "
              "world.\n" % seed]
-    out = {"policy": policy_name, "overrides": list(overrides), "deviation_pct": {},
+    out = {"policy": label, "overrides": list(overrides), "deviation_pct": {},
            "conditions": {}}
     for sc in scenarios:
         cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE,
@@ -83,7 +87,7 @@ def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
         rec = record_episode(cfg, policy, flown_randomization(cfg), seed=seed,
                              max_steps=max_steps)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
-        parts.append(T.tables_markdown(rec, sc, policy_name))
+        parts.append(T.tables_markdown(rec, sc, label))
         cmp = T.comparison(rec, sc)
         out["deviation_pct"][sc] = cmp["deviation_pct"]
         hw = T.measured(sc)

@@ -5,7 +5,7 @@ Both read the body's kinematic acceleration `a` (world frame, gravity removed fr
 reading: at rest a = 0, in free fall a = -g z):
 
   kinematic  |a|: every acceleration, including free fall's, so a landing's episode peak is
-             never below g (1.62 m/s^2); the measure of sessions 1-4.
+             never below g (1.62 m/s^2); the earlier default (its results are marked history).
   braking    sqrt(max(a . n, 0)^2 + c |a - (a . n) n|^2): the deceleration along the support
              direction n (away from the ground; free fall's -g cos(slope) reads 0) and, once a
              foot has touched (c = 1; c = 0 before), the tangential part. Free fall reads 0
