@@ -97,6 +97,8 @@ def main(argv=None):
                      for r in rows)
     doc.write_text(HEADER.format(phi=soil.internal_friction_angle, k=soil.stiffness_modulus)
                    + md + "\n" + FOOTER.format(ends=ends, abort=lim.lin_acc.abort,
+                                                measure=cfg.task.impact_measure,
+                                                reads=MEASURE_READS[cfg.task.impact_measure],
                                                 lin=lim.lin_acc.limit, ang=lim.ang_acc.limit, pitch=" and ".join(
                        f"{r['pitch_last_2s_deg']:.1f} deg at {r['vertical_velocity']} m/s"
                        for r in sloped)))
@@ -113,9 +115,13 @@ at `robot.total_mass` (280 kg), `randomization=none` otherwise (nominal soil: fr
 `python -m experiments.drop_test` (numbers also in experiments/results/drop_test.json).
 
 """
+# What free fall reads under each impact measure (lunar_exp/task/impact.py).
+MEASURE_READS = {"kinematic": "every acceleration without gravity, so free fall reads g",
+                 "braking": "the deceleration along the support direction, so free fall reads 0"}
 FOOTER = """
-* peak accelerations are episode peaks over every 2 ms physics substep (linear without
-  gravity, so free fall reads g); the paper's limits are {lin:g} m/s^2 and {ang:g} rad/s^2;
+* peak accelerations are episode peaks over every 2 ms physics substep (linear: the impact
+  measure `task.impact_measure` = {measure}, {reads}); the paper's limits are {lin:g} m/s^2
+  and {ang:g} rad/s^2;
 * touchdowns: separate contact intervals of each foot (force above 1 N) at substep resolution;
 * settle time: start of the 0.9 s stability window that made the landing a success;
 * how each episode ended (time_limit: it ran the 8 s; lin_acc: the body's acceleration passed

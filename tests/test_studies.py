@@ -354,6 +354,28 @@ def test_test_conditions_run_a_checkpoint_on_the_action_mapping_it_was_trained_w
 
 
 @pytest.mark.slow
+def test_flown_controller_sets_each_policy_beside_the_paper_s_own_simulation(tmp_path):
+    from experiments import test_conditions
+    from studies import flown_controller
+
+    flown_controller.main(["--policy", "posture=nominal", "--policy", "pd=impedance",
+                           "--scenarios", "tc1", "--max-steps", "10", "--out", str(tmp_path)])
+    r = _result(tmp_path, "flown_controller")
+    assert list(r["summary"]["tc1"]) == ["posture", "pd", "the paper's simulation"]
+    paper = r["summary"]["tc1"]["the paper's simulation"]["hip_pitch"]["torque_nm"]
+    assert paper == pytest.approx(100 * (81.73 / 75.69 - 1))        # conf/measured's pair
+    # each policy flies as experiments/test_conditions flies it, whatever the study calls it
+    for name, policy in (("posture", "nominal"), ("pd", "impedance")):
+        test_conditions.main(["--policy", policy, "--scenarios", "tc1", "--max-steps", "10",
+                              "--out", str(tmp_path / policy)])
+        alone = _result(tmp_path / policy, "test_conditions")
+        ours = _result(tmp_path / "flown_controller" / name, "test_conditions")
+        assert ours["deviation_pct"] == alone["deviation_pct"]
+    with pytest.raises(SystemExit):
+        flown_controller.main(["--policy", "x=no/such.pt", "--out", str(tmp_path)])
+
+
+@pytest.mark.slow
 def test_phase_analysis_smoke(tmp_path):
     from experiments import phase_analysis
 
