@@ -627,8 +627,8 @@ def code_changes_between(revs: dict) -> dict:
 
 def _changes_text(changes: dict) -> str:
     """code_changes' files, grouped by kind: what changed in code first."""
-    words = {"code": "differ in code in", "comments": "in comments or docstrings only in",
-             "new": "gain", "deleted": "lose"}
+    words = {"code": "code in", "comments": "comments or docstrings only in", "new": "new:",
+             "deleted": "deleted:"}
     groups = {k: [f"{f} (+{a} -{d} lines)" for f, (a, d, kind) in changes.items() if kind == k]
               for k in words}
     return "; ".join(f"{words[k]} {', '.join(fs)}" for k, fs in groups.items() if fs)
@@ -943,11 +943,12 @@ def markdown(args, report: dict, command: str, limits) -> str:
               + "; ".join(f"`{r}` ({len(n)} runs)" for r, n in revs.items())
               + " (the records: `runs/`, docs/ablation.md \"Records\").")
     first = next(iter(revs), None)
+    if len(revs) > 1:
+        md[-1] += " What differs in " + ", ".join(STUDY_CODE) + " (whitespace aside):"
     for rev, changes in report.get("code_changes", {}).items():
-        md[-1] += (f" From `{first}` to `{rev}`, " + ", ".join(STUDY_CODE) + " "
+        md[-1] += (f" from `{first}` to `{rev}`, "
                    + ("could not be compared in this checkout" if changes is None else
-                      "are the same (whitespace aside)" if not changes else
-                      _changes_text(changes)) + ".")
+                      "nothing" if not changes else _changes_text(changes)) + ".")
     if len(revs) > 1:
         md[-1] += (" Each record's training config hash is checked against the one its arm "
                    "and seed resolve to today, so the runs trained under equal configs.")

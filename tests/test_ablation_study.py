@@ -495,8 +495,8 @@ def test_a_study_of_several_revisions_says_first_what_changed_in_code():
 
     text = _changes_text({"conf/a.yaml": [2, 2, "comments"], "lunar_exp/r.py": [5, 1, "code"],
                           "conf/b.yaml": [9, 0, "new"]})
-    assert text == ("differ in code in lunar_exp/r.py (+5 -1 lines); in comments or "
-                    "docstrings only in conf/a.yaml (+2 -2 lines); gain conf/b.yaml (+9 -0 lines)")
+    assert text == ("code in lunar_exp/r.py (+5 -1 lines); comments or docstrings only in "
+                    "conf/a.yaml (+2 -2 lines); new: conf/b.yaml (+9 -0 lines)")
 
 
 def test_the_answer_table_names_each_verdict_and_success_only_where_it_separates():
