@@ -944,7 +944,7 @@ def markdown(args, report: dict, command: str, limits) -> str:
               + " (the records: `runs/`, docs/ablation.md \"Records\").")
     first = next(iter(revs), None)
     if len(revs) > 1:
-        md[-1] += " What differs in " + ", ".join(STUDY_CODE) + ", whitespace aside."
+        md[-1] += " The code compared: " + ", ".join(STUDY_CODE) + " (whitespace aside)."
     for rev, changes in report.get("code_changes", {}).items():
         md[-1] += (f" From `{first}` to `{rev}`: "
                    + ("could not be compared in this checkout" if changes is None else
