@@ -109,7 +109,8 @@ def code_changes(a: str, b: str, paths=("lunar_exp", "conf"),
                              capture_output=True, text=True, check=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError, TypeError):
         return None
-    return {f: [int(x), int(y), _change_kind(root, a, b, f)]
+    count = lambda n: 0 if n == "-" else int(n)     # noqa: E731 - git's "-": a binary file
+    return {f: [count(x), count(y), _change_kind(root, a, b, f)]
             for x, y, f in (line.split("\t", 2) for line in out.splitlines())}
 
 
