@@ -942,14 +942,13 @@ def markdown(args, report: dict, command: str, limits) -> str:
                "**Runs recorded at more than one revision**: ")
               + "; ".join(f"`{r}` ({len(n)} runs)" for r, n in revs.items())
               + " (the records: `runs/`, docs/ablation.md \"Records\").")
-    first = next(iter(revs), None)
     if len(revs) > 1:
+        first = next(iter(revs))
         md[-1] += " The code compared: " + ", ".join(STUDY_CODE) + " (whitespace aside)."
-    for rev, changes in report.get("code_changes", {}).items():
-        md[-1] += (f" From `{first}` to `{rev}`: "
-                   + ("could not be compared in this checkout" if changes is None else
-                      "nothing" if not changes else _changes_text(changes)) + ".")
-    if len(revs) > 1:
+        for rev, changes in report.get("code_changes", {}).items():
+            md[-1] += (f" From `{first}` to `{rev}`: "
+                       + ("could not be compared in this checkout" if changes is None else
+                          "nothing" if not changes else _changes_text(changes)) + ".")
         md[-1] += (" Each record's training config hash is checked against the one its arm "
                    "and seed resolve to today, so the runs trained under equal configs.")
     md[-1] += "\n"

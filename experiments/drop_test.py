@@ -17,6 +17,7 @@ from lunar_exp.analysis.touchdowns import contact_intervals
 from lunar_exp.config import compose
 from lunar_exp.envs.composer_env import make_composer_env
 from lunar_exp.sim import names as N
+from lunar_exp.task.impact import FREE_FALL_READS
 from lunar_exp.task.terminations import CAUSES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -98,7 +99,7 @@ def main(argv=None):
     doc.write_text(HEADER.format(phi=soil.internal_friction_angle, k=soil.stiffness_modulus)
                    + md + "\n" + FOOTER.format(ends=ends, abort=lim.lin_acc.abort,
                                                 measure=cfg.task.impact_measure,
-                                                reads=MEASURE_READS[cfg.task.impact_measure],
+                                                reads=FREE_FALL_READS[cfg.task.impact_measure],
                                                 lin=lim.lin_acc.limit, ang=lim.ang_acc.limit, pitch=" and ".join(
                        f"{r['pitch_last_2s_deg']:.1f} deg at {r['vertical_velocity']} m/s"
                        for r in sloped)))
@@ -115,9 +116,6 @@ at `robot.total_mass` (280 kg), `randomization=none` otherwise (nominal soil: fr
 `python -m experiments.drop_test` (numbers also in experiments/results/drop_test.json).
 
 """
-# What free fall reads under each impact measure (lunar_exp/task/impact.py).
-MEASURE_READS = {"kinematic": "every acceleration without gravity, so free fall reads g",
-                 "braking": "the deceleration along the support direction, so free fall reads 0"}
 FOOTER = """
 * peak accelerations are episode peaks over every 2 ms physics substep (linear: the impact
   measure `task.impact_measure` = {measure}, {reads}); the paper's limits are {lin:g} m/s^2

@@ -23,24 +23,26 @@ import numpy as np
 from experiments import test_conditions as TC
 from experiments.common import ROOT, write_result
 from lunar_exp.analysis import tables as T
+from lunar_exp.evaluate import BASELINES
 from studies.common import add_output_options
 
 DEFAULT = ("nominal=nominal", "impedance=impedance",
            "learned=policies/residual_rollout32k.pt")
-JOINTS = ("hip_pitch", "knee_pitch")
+# The pitch joints' columns, the ones the paper's own simulation also gives: (title, joint,
+# quantity), each as leg M01-1 / the maximum over legs.
+PITCH = (("hip pitch torque", "hip_pitch", "torque"), ("knee torque", "knee_pitch", "torque"),
+         ("hip pitch speed", "hip_pitch", "speed"), ("knee speed", "knee_pitch", "speed"))
+PAPER_KEY = {"speed": "speed_rpm", "torque": "torque_nm"}      # conf/measured's names
+
+
+def _leg1_and_max(joint: str, quantity: str):
+    return lambda d, c: (d[joint][quantity]["leg1"], d[joint][quantity]["max"])
+
+
 # The summary's columns: (title, function of (deviation_pct, condition) -> value).
-COLUMNS = (
-    ("hip pitch torque leg1 / max", lambda d, c: (d["hip_pitch"]["torque"]["leg1"],
-                                                   d["hip_pitch"]["torque"]["max"])),
-    ("knee torque leg1 / max", lambda d, c: (d["knee_pitch"]["torque"]["leg1"],
-                                             d["knee_pitch"]["torque"]["max"])),
-    ("hip pitch speed leg1 / max", lambda d, c: (d["hip_pitch"]["speed"]["leg1"],
-                                                  d["hip_pitch"]["speed"]["max"])),
-    ("knee speed leg1 / max", lambda d, c: (d["knee_pitch"]["speed"]["leg1"],
-                                            d["knee_pitch"]["speed"]["max"])),
-    ("hip roll torque max", lambda d, c: (d["hip_roll"]["torque"]["max"],)),
-    ("FZ / FX max", lambda d, c: tuple(_wrench_dev(c, k) for k in (2, 0))),
-)
+COLUMNS = (*((f"{t} leg1 / max", _leg1_and_max(j, q)) for t, j, q in PITCH),
+           ("hip roll torque max", lambda d, c: (d["hip_roll"]["torque"]["max"],)),
+           ("FZ / FX max", lambda d, c: tuple(_wrench_dev(c, k) for k in (2, 0))))
 
 
 def _wrench_dev(cond: dict, k: int) -> float:
@@ -54,7 +56,7 @@ def policy_spec(text: str) -> tuple[str, str]:
     name, sep, spec = text.partition("=")
     if not sep or not name or not spec:
         raise argparse.ArgumentTypeError(f"--policy {text!r}: NAME=nominal|impedance|CHECKPOINT")
-    if spec not in ("nominal", "impedance") and not (ROOT / spec).is_file():
+    if spec not in BASELINES and not (ROOT / spec).is_file():
         raise argparse.ArgumentTypeError(f"--policy {text!r}: no checkpoint file {spec}")
     return name, spec
 
@@ -84,12 +86,11 @@ def summary(results: dict, scenarios) -> tuple[list[str], dict]:
         paper = hw.get("paper_sim_vs_measured")
         if paper:           # the paper compares leg M01-1's maxima
             dev = {j: {q: 100.0 * (paper[j][q][1] / paper[j][q][0] - 1.0)
-                       for q in ("speed_rpm", "torque_nm")} for j in JOINTS}
+                       for q in PAPER_KEY.values()} for j in dict.fromkeys(j for _, j, _ in PITCH)}
             data[sc]["the paper's simulation"] = dev
-            md.append("| the paper's simulation | " + f"{dev['hip_pitch']['torque_nm']:+.0f} / - | "
-                      f"{dev['knee_pitch']['torque_nm']:+.0f} / - | "
-                      f"{dev['hip_pitch']['speed_rpm']:+.0f} / - | "
-                      f"{dev['knee_pitch']['speed_rpm']:+.0f} / - | - | - | - | - |")
+            cells = [f"{dev[j][PAPER_KEY[q]]:+.0f} / -" for _, j, q in PITCH]
+            cells += ["-"] * (len(COLUMNS) - len(PITCH) + 2)   # the others, touchdowns, roll
+            md.append("| the paper's simulation | " + " | ".join(cells) + " |")
         md.append("")
     return md, data
 
@@ -109,7 +110,7 @@ def main(argv=None):
         p.error(f"--scenarios: of {', '.join(TC.SCENARIOS)}")
     results = {}
     for name, spec in policies.items():
-        kind = spec if spec in ("nominal", "impedance") else "checkpoint"
+        kind = spec if spec in BASELINES else "checkpoint"
         path = None if kind != "checkpoint" else str(ROOT / spec)
         policy, overrides = TC.load(kind, path)
         md, data = TC.run(kind, policy, 0, scenarios, args.max_steps, overrides,

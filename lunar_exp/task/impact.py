@@ -35,6 +35,10 @@ def braking(acc: np.ndarray, n: np.ndarray, touched: np.ndarray) -> np.ndarray:
 
 
 MEASURES = {"braking": braking, "kinematic": kinematic}
+# What free fall reads under each measure, in words for the reports (the why: above).
+FREE_FALL_READS = {"kinematic": "every acceleration without gravity, so free fall reads g",
+                   "braking": "the deceleration along the support direction, so free fall "
+                              "reads 0"}
 
 
 def windowed(acc: np.ndarray, window: str) -> np.ndarray:
