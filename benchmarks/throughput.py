@@ -301,7 +301,8 @@ def main():
     line = json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in res.items()})
     if args.out:
         from lunar_exp.results import provenance, write_json
-        write_json(args.out, res, provenance())
+        write_json(args.out, {"question": "Collection and training throughput of each layout "
+                              "against the physics floor", **res}, provenance())
     print(line)
 
 

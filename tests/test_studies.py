@@ -318,13 +318,13 @@ def test_formulation_ablation_smoke(tmp_path):
 def test_drop_test_smoke(tmp_path):
     from experiments import drop_test
 
-    drop_test.main(["--cases", "0.3:0", "--out", str(tmp_path), "--doc",
-                    str(tmp_path / "drop_test.md"), "env.episode_steps=50"])
+    drop_test.main(["--cases", "0.3:0", "--out", str(tmp_path), "env.episode_steps=50"])
     data = json.loads((tmp_path / "drop_test.json").read_text())
     assert _provenance(tmp_path / "drop_test.json")["config_hash"]
     (case,) = data["cases"]
     assert case["vertical_velocity"] == 0.3 and case["slope_deg"] == 0.0
     assert "| 0.3 | 0 deg |" in (tmp_path / "drop_test.md").read_text()
+    assert _provenance(tmp_path / "drop_test.md")["revision"]
 
 
 @pytest.mark.slow
