@@ -131,3 +131,28 @@ def test_physics_draws_reach_the_model_and_leave_the_landings_draws_alone():
     k = -c.model.geom_solref[c.index.plane, 0]
     assert -c.model.geom_solref[c.index.plane, 1] == pytest.approx(
         2 * a.soil_damping_ratio * math.sqrt(k))
+
+
+@pytest.mark.parametrize("offset", [(0.1, 0.0), (0.0, -0.1)])
+def test_the_com_offset_shifts_the_load_between_the_legs(offset):
+    """randomization.com_offset moves the body's CoM: standing, the legs on its side carry
+    the share the lever rule gives (MuJoCo ignores body_ipos on a body compiled as sameframe)."""
+    from lunar_exp.sim import names as N
+    from lunar_exp.sim.robot_params import body_mass
+
+    cfg = compose(["randomization=none", "env.slope=0", "env.protrusions.count=0"])
+    mass = 250.0
+    c, m, d, _ = placed(cfg, total_mass=mass, vertical_velocity=0.0, horizontal_velocity=0.0,
+                        slope=0.0, initial_gap=0.002, attitude_jitter=0.0, protrusion_count=0,
+                        com_offset=offset)
+    for _ in range(int(3.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    load = np.array([c.layout.get(d.sensordata, N.s_foot_touch(leg))[0] for leg in N.LEGS])
+    feet = np.array([c.layout.get(d.sensordata, N.s_foot_pos(leg))[:2] for leg in N.LEGS])
+    axis = 0 if offset[0] else 1
+    shift = offset[axis] * body_mass(cfg.robot, mass) / mass        # the whole robot's CoM
+    side = np.sign(feet[:, axis]) == np.sign(offset[axis])
+    lever = np.abs(feet[:, axis]).mean()
+    share = load[side].sum() / load.sum()
+    # lever rule: the legs on the offset's side carry (L + s) / 2L
+    assert share == pytest.approx((lever + abs(shift)) / (2 * lever), abs=0.15 * abs(shift) / lever)

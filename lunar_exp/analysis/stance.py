@@ -22,7 +22,7 @@ def _episode(cfg, n_rocks, **over) -> E.Episode:
     values = {name: (spec["value"] if spec["distribution"] == "fixed" else
                      0.5 * sum(spec["range"])) for name, spec in r.items()}
     values.update(over)
-    values["com_offset"] = np.zeros(2)
+    values["com_offset"] = np.asarray(over.get("com_offset", (0.0, 0.0)), float)
     values["jitter_axis"] = 0.0
     values["protrusion_count"] = int(values["protrusion_count"])
     return E.Episode(rocks=np.tile([0.0, 0.0, -BURIED_DEPTH, 0.1], (n_rocks, 1)), **values)

@@ -177,6 +177,9 @@ def apply_episode(model: mujoco.MjModel, idx: ModelIndex, ep: Episode, robot_cfg
     model.body_mass[idx.torso] = m_body
     model.body_inertia[idx.torso] = R.box_inertia(m_body, robot_cfg.body.size) * ep.inertia_scale
     model.body_ipos[idx.torso, :2] = ep.com_offset
+    # The compiler marks a body whose inertial frame is its own frame (the torso's, offset 0)
+    # as sameframe, and MuJoCo then never reads body_ipos: the offset needs the transform.
+    model.body_sameframe[idx.torso] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
     tilt = ep.tilt
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, tilt.ravel())
