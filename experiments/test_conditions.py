@@ -123,12 +123,13 @@ def load(policy: str, checkpoint: str | None):
 
 
 def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
-        max_steps: int | None = None, overrides=(), label: str | None = None
-        ) -> tuple[str, dict]:
+        max_steps: int | None = None, overrides=(), label: str | None = None,
+        torque_reading: str = "motor") -> tuple[str, dict]:
     """The tables and data of each condition for policy_name (nominal, impedance or
     checkpoint: what the env runs, evaluate.policy_config); `overrides` (load's) give a
     checkpoint's actions their meaning; `label` names the policy in the tables (default:
-    policy_name)."""
+    policy_name); `torque_reading`: how the joint torques are read (analysis.tables
+    TORQUE_READINGS)."""
     label = label or policy_name
     parts = ["# Test conditions (paper 8.1-8.3), simulated: %s\n" % label,
              "One deterministic episode per condition (randomization=none with the condition's "
@@ -137,21 +138,24 @@ def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,
              "does (its |MY| / FZ is 0.54-0.62 m, the foot's horizontal distance from the hip); "
              "the paper's attitude is the rig's absolute orientation, ours is relative to the "
              "world.\n" % seed]
-    out = {"policy": label, "overrides": list(overrides), "deviation_pct": {},
-           "conditions": {}}
+    if torque_reading != "motor":
+        parts.append(f"Joint torques read at the gearbox output (`{torque_reading}`: the drive's "
+                     "command less its reflected inertia and friction, analysis.tables).\n")
+    out = {"policy": label, "overrides": list(overrides), "torque_reading": torque_reading,
+           "deviation_pct": {}, "conditions": {}}
     for sc in scenarios:
         cfg = policy_config(compose([f"scenario={sc}", "randomization=none", *RECORD_WHOLE,
                                      *overrides]), policy_name)
         rec = record_episode(cfg, policy, flown_randomization(cfg), seed=seed,
                              max_steps=max_steps)
         parts.append(f"*{sc}: {ROLE[sc]}*\n")
-        parts.append(T.tables_markdown(rec, sc, label))
-        cmp = T.comparison(rec, sc)
+        parts.append(T.tables_markdown(rec, sc, label, torque_reading))
+        cmp = T.comparison(rec, sc, torque_reading)
         out["deviation_pct"][sc] = cmp["deviation_pct"]
         hw = T.measured(sc)
         out["conditions"][sc] = {
             "role": ROLE[sc], "measured": cmp["measured"], "simulated": cmp["simulated"],
-            "hip_knee_ratios": T.hip_knee_ratios(rec, sc),
+            "hip_knee_ratios": T.hip_knee_ratios(rec, sc, torque_reading),
             "touchdowns_ms": {"simulated": T.touchdowns_ms(rec), "measured": hw["touchdowns_ms"]},
             "leg_wrench_peaks": {"simulated": T.leg_wrench_peaks(rec).round(3).tolist(),
                                  "measured": hw["foot_wrench"]},
@@ -170,6 +174,9 @@ def main(argv=None):
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     p.add_argument("--scenarios", default=",".join(SCENARIOS))
     p.add_argument("--max-steps", type=int, help="record at most N control steps (default: all)")
+    p.add_argument("--torque-reading", choices=T.TORQUE_READINGS, default="motor",
+                   help="motor: the drive's command (default); output: at the gearbox output, "
+                        "less the drive train's inertia and friction")
     args = p.parse_args(argv)
     if args.policy == "checkpoint" and not args.checkpoint:
         p.error("--policy checkpoint needs --checkpoint PATH")
@@ -177,7 +184,8 @@ def main(argv=None):
     if set(scenarios) - set(SCENARIOS):
         p.error(f"--scenarios: of {', '.join(SCENARIOS)}")
     policy, overrides = load(args.policy, args.checkpoint)
-    md, data = run(args.policy, policy, args.seed, scenarios, args.max_steps, overrides)
+    md, data = run(args.policy, policy, args.seed, scenarios, args.max_steps, overrides,
+                   torque_reading=args.torque_reading)
     data["checkpoint"] = args.checkpoint
     data["criteria"] = criteria(data)
     md += "\n" + criteria_markdown(data["criteria"])

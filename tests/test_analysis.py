@@ -69,6 +69,27 @@ def test_motor_speed_maps_the_pfbm_knee(synthetic):
     assert tq[3, 2] == 120.0 and tq.sum() == 120.0
 
 
+def test_the_output_torque_reading_takes_the_drive_train_off_the_command(synthetic):
+    """`output`: tau - J qdd - b qd on each motor coordinate (the PFBM knee's is q_hip + q_knee),
+    qdd by central differences over the substeps."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    with pytest.raises(ValueError, match="episode"):
+        T.joint_torque(synthetic, "output")
+    with pytest.raises(ValueError, match="torque reading 'strain'"):
+        T.joint_torque(synthetic, "strain")
+    rec = dataclasses.replace(synthetic, episode=SimpleNamespace(motor_armature=2.0,
+                                                                  motor_damping=3.0))
+    tq = T.joint_torque(rec, "output")
+    # fl's hip pitch turns at 1 rad/s for substep 5 only: qdd = +-1 / (2 dt) on substeps 4, 6
+    # and damping 3 N m on 5; its knee motor turns at 1.5 rad/s
+    assert tq[0, 1] == pytest.approx(2.0 / (2 * 0.002))
+    assert tq[0, 2] == pytest.approx(1.5 * 2.0 / (2 * 0.002))
+    assert tq[3, 2] == 120.0                         # no motion: the command itself
+    np.testing.assert_array_equal(T.joint_torque(rec, "motor"), T.joint_torque(synthetic))
+
+
 def test_touchdowns_wrench_and_attitude(synthetic):
     td = T.touchdowns_ms(synthetic)
     assert td == [[], [10.0, "rest"], [], []]

@@ -333,7 +333,15 @@ def test_test_conditions_smoke(tmp_path):
 
     test_conditions.main(["--scenarios", "tc1", "--max-steps", "40", "--out", str(tmp_path)])
     r = _result(tmp_path, "test_conditions")
-    assert list(r["deviation_pct"]) == ["tc1"]
+    assert list(r["deviation_pct"]) == ["tc1"] and r["torque_reading"] == "motor"
+    test_conditions.main(["--scenarios", "tc1", "--max-steps", "40", "--out", str(tmp_path / "o"),
+                          "--torque-reading", "output"])
+    o = _result(tmp_path / "o", "test_conditions")
+    assert o["torque_reading"] == "output"
+    # the same landing: the speeds agree, the torques do not (the touchdown turns the drives)
+    sim, osim = r["conditions"]["tc1"]["simulated"], o["conditions"]["tc1"]["simulated"]
+    assert osim["hip_pitch"]["speed"] == sim["hip_pitch"]["speed"]
+    assert osim["hip_pitch"]["torque"]["max"] != sim["hip_pitch"]["torque"]["max"]
 
 
 def test_fidelity_criteria_hold_each_cell_to_its_bound():

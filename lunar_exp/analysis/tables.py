@@ -20,18 +20,41 @@ def measured(scenario: str) -> dict | None:
     return data.get(scenario)
 
 
-def motor_speed_rpm(rec: Recording) -> np.ndarray:
-    """(4 legs, 3 motors) max |speed| in rpm: gear x joint speed; the PFBM knee motor turns
-    with q_hip_pitch + q_knee."""
+def motor_velocity(rec: Recording) -> np.ndarray:
+    """(T*S, 4 legs, 3 motors) joint-side velocity of the motor coordinates (rad/s): the hip
+    joints, and the PFBM knee motor's shank-to-hip-link angle q_hip_pitch + q_knee."""
     qd = rec.stack([N.s_jointvel(j) for j in N.JOINTS]).reshape(-1, 4, 3)
     motor = qd.copy()
     motor[..., 2] = qd[..., 1] + qd[..., 2]
-    return np.abs(motor).max(0) * rec.gear_ratio * RAD_S_TO_RPM
+    return motor
 
 
-def joint_torque(rec: Recording) -> np.ndarray:
-    """(4, 3) max |motor torque| (N m)."""
-    return np.abs(rec.stack([N.s_torque(j) for j in N.JOINTS]).reshape(-1, 4, 3)).max(0)
+def motor_speed_rpm(rec: Recording) -> np.ndarray:
+    """(4 legs, 3 motors) max |speed| in rpm: gear x joint-side speed."""
+    return np.abs(motor_velocity(rec)).max(0) * rec.gear_ratio * RAD_S_TO_RPM
+
+
+# How a joint torque is read (the paper does not say): `motor`, the drive's torque command at
+# the joint side (what a current-based reading gives; the PD's output); `output`, what the
+# gearbox passes on to the link, the command less the drive train's own reflected inertia and
+# friction, tau - J qdd - b qd on the motor coordinate (what a torque sensor at the joint
+# reads; J and b are robot.motor_armature and robot.motor_damping).
+TORQUE_READINGS = ("motor", "output")
+
+
+def joint_torque(rec: Recording, reading: str = "motor") -> np.ndarray:
+    """(4, 3) max |joint torque| (N m) per leg and motor, read as `reading` (TORQUE_READINGS)."""
+    tau = rec.stack([N.s_torque(j) for j in N.JOINTS]).reshape(-1, 4, 3)
+    if reading == "output":
+        if rec.episode is None:
+            raise ValueError("the output torque reading needs the recording's episode (its "
+                             "drive train)")
+        qd = motor_velocity(rec)
+        qdd = np.gradient(qd, rec.dt, axis=0)
+        tau = tau - rec.episode.motor_armature * qdd - rec.episode.motor_damping * qd
+    elif reading != "motor":
+        raise ValueError(f"torque reading {reading!r}: one of {', '.join(TORQUE_READINGS)}")
+    return np.abs(tau).max(0)
 
 
 def foot_forces(rec: Recording) -> np.ndarray:
@@ -98,14 +121,14 @@ def leg_wrench_peaks(rec: Recording) -> np.ndarray:
 JOINT_KEYS = ("hip_roll", "hip_pitch", "knee_pitch")
 
 
-def comparison(rec: Recording, scenario: str) -> dict | None:
+def comparison(rec: Recording, scenario: str, reading: str = "motor") -> dict | None:
     """The paper's comparison for one test condition: per joint, motor speed and torque of leg
     M01-1 (our fl) and the maximum over legs, measured, simulated and deviation in % of the
     measurement; None for a scenario without hardware data."""
     paper = measured(scenario)
     if not paper:
         return None
-    sim = {"speed": motor_speed_rpm(rec), "torque": joint_torque(rec)}
+    sim = {"speed": motor_speed_rpm(rec), "torque": joint_torque(rec, reading)}
     hw = {"speed": np.array(paper["motor_speed_rpm"], float),
           "torque": np.array(paper["joint_torque_nm"], float)}
     out = {"measured": {}, "simulated": {}, "deviation_pct": {}}
@@ -121,10 +144,10 @@ def comparison(rec: Recording, scenario: str) -> dict | None:
     return out
 
 
-def hip_knee_ratios(rec: Recording, scenario: str) -> dict:
+def hip_knee_ratios(rec: Recording, scenario: str, reading: str = "motor") -> dict:
     """Hip-pitch over knee-pitch maxima (over legs) of torque and motor speed, sim and
     hardware: the leg's geometry under load, independent of scale and gear ratio."""
-    ms, tq = motor_speed_rpm(rec).max(0), joint_torque(rec).max(0)
+    ms, tq = motor_speed_rpm(rec).max(0), joint_torque(rec, reading).max(0)
     out = {"simulated": {"torque": float(tq[1] / tq[2]), "speed": float(ms[1] / ms[2])}}
     paper = measured(scenario)
     if paper:
@@ -154,8 +177,9 @@ def _durations(t) -> str:
     return ", ".join(str(x) for x in t) or "-"
 
 
-def tables_markdown(rec: Recording, scenario: str, policy: str) -> str:
-    ms, tq, wr, att = motor_speed_rpm(rec), joint_torque(rec), leg_wrench_peaks(rec), attitude(rec)
+def tables_markdown(rec: Recording, scenario: str, policy: str, reading: str = "motor") -> str:
+    ms, tq = motor_speed_rpm(rec), joint_torque(rec, reading)
+    wr, att = leg_wrench_peaks(rec), attitude(rec)
     tds = touchdowns_ms(rec)
     paper = measured(scenario)
     out = [f"### {scenario}: {policy}", "",
@@ -179,7 +203,7 @@ def tables_markdown(rec: Recording, scenario: str, policy: str) -> str:
     out += ["", "Attitude (deg)", "", _row(["", "pitch", "roll", "yaw"]), _row(["---"] * 4)]
     for k in ("first_touchdown", "max_deflection", "completion", "max_deviation"):
         out.append(_row([k.replace("_", " "), *(f"{v:.2f}" for v in att[k])]))
-    cmp = comparison(rec, scenario)
+    cmp = comparison(rec, scenario, reading)
     if cmp:
         out += ["", "Simulation against the paper's hardware measurement: leg M01-1 (fl) and the "
                 "maximum over legs; deviation in % of the measurement", "",
@@ -191,7 +215,7 @@ def tables_markdown(rec: Recording, scenario: str, policy: str) -> str:
                 out.append(_row([joint.replace("_", " "), unit,
                                  f"{m['leg1']:.2f}", f"{sv['leg1']:.2f}", f"{d['leg1']:+.1f}",
                                  f"{m['max']:.2f}", f"{sv['max']:.2f}", f"{d['max']:+.1f}"]))
-        r = hip_knee_ratios(rec, scenario)
+        r = hip_knee_ratios(rec, scenario, reading)
         out += ["", _row(["hip / knee ratio (maxima over legs)", "measured", "this sim"]),
                 _row(["---"] * 3)]
         for q in ("torque", "speed"):
