@@ -16,7 +16,8 @@ as its top-level "provenance" key, a Markdown one as its first block (an HTML co
 
 `python -m lunar_exp.results` writes each results folder's INDEX.md (one row per result: its
 .json, .md and .png together, with its question, command, revision, date, status and links);
-`--check` exits 1 where an INDEX.md is out of date; `--readme` rewrites the README's headline
+`--check` exits 1 where an INDEX.md is out of date; `--mark STATUS PATH...` first gives results
+a new status (`mark`); `--readme` rewrites the README's headline
 table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline result and its
 ablation table (between ABLATION_BEGIN and ABLATION_END) from the current ablation report.
 """
@@ -175,11 +176,16 @@ def provenance(command=None, config=None, status: str = "current", *,
     (default sys.argv); config: the resolved config the result ran under (None: none)."""
     if command is None or not isinstance(command, str):
         command = command_line(command)
-    if not (status in ("current", "history") or status.startswith("superseded by ")):
-        raise ValueError(f"status {status!r}: current, history or 'superseded by NAME'")
+    check_status(status)
     return {"command": command, "revision": revision(root),
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "config_hash": config_hash(config), "status": status}
+
+
+def check_status(status: str) -> str:
+    if not (status in ("current", "history") or status.startswith("superseded by ")):
+        raise ValueError(f"status {status!r}: current, history or 'superseded by NAME'")
+    return status
 
 
 # ---------------------------------------------------------------- in files
@@ -253,6 +259,40 @@ def read_provenance(path: Path | str) -> dict | None:
             return None
         return data.get("provenance") if isinstance(data, dict) else None
     return None
+
+
+def mark(paths, status: str) -> list[Path]:
+    """Give results a new status, every other field of their records (and every byte of their
+    data) as it was: how a result made on an earlier model becomes history. A folder stands
+    for every .json and .md under it. -> the files changed. Refuses, before changing any,
+    a file without a record."""
+    check_status(status)
+    files = []
+    for p in map(Path, paths):
+        files += sorted(f for f in p.rglob("*") if f.suffix in (".json", ".md")) \
+            if p.is_dir() else [p]
+    for f in files:
+        if read_provenance(f) is None:
+            raise ValueError(f"{f}: no provenance record to mark")
+    changed = []
+    for f in files:
+        text = f.read_text()
+        if f.suffix == ".md":
+            prov = split_markdown(text)[0]
+            new = with_markdown_provenance(text, {**prov, "status": status})
+        else:
+            # the record is the file's first key: its first "status" is the record's; replaced
+            # in place so that a one-line record stays one line
+            old = json.loads(text)
+            new = re.sub(r'"status":\s*"[^"]*"', lambda _: f'"status": {json.dumps(status)}',
+                         text, count=1)
+            want = {**old, "provenance": {**old["provenance"], "status": status}}
+            if json.loads(new) != want:
+                raise ValueError(f"{f}: its record is not its first key; not marked")
+        if new != text:
+            f.write_text(new)
+            changed.append(f)
+    return changed
 
 
 # ---------------------------------------------------------------- the index
@@ -582,7 +622,18 @@ def main(argv=None) -> int:
     p.add_argument("--headline", default=str(ROOT / HEADLINE))
     p.add_argument("--ablation", default=str(ROOT / ABLATION))
     p.add_argument("--folders", nargs="+", help=f"default: {' '.join(FOLDERS)} (of this checkout)")
+    p.add_argument("--mark", nargs="+", metavar=("STATUS", "PATH"),
+                   help="first give these results (files, or folders: every .json and .md "
+                        "in them) this status: history, current or 'superseded by NAME'")
     args = p.parse_args(argv)
+    if args.mark:
+        if len(args.mark) < 2:
+            p.error("--mark STATUS PATH [PATH ...]")
+        try:
+            for f in mark(args.mark[1:], args.mark[0]):
+                print(f"{f}: {args.mark[0]}")
+        except (ValueError, OSError) as e:
+            p.error(str(e))
     folders = [Path(f) for f in (args.folders or [ROOT / f for f in FOLDERS])]
     folders = [f for f in folders if f.is_dir()]
     for f in folders:

@@ -235,6 +235,32 @@ def test_check_fails_on_a_stale_or_missing_index(folder, capsys):
     assert "no provenance" in capsys.readouterr().err
 
 
+def test_mark_changes_the_status_and_nothing_else(folder, capsys):
+    prov = {"command": "python -m studies.new", "revision": "def5678",
+            "date": "2026-12-18T01:02:03+00:00", "config_hash": None, "status": "current"}
+    one_line = folder / "runs" / "a-s0.json"
+    R.write_json(one_line, {"part_of": "../new.json", "x": [1, 2]}, prov, indent=None)
+    before = {f: f.read_text() for f in (folder / "new.json", folder / "new.md", one_line)}
+    assert R.main(["--mark", "history", str(folder / "new.json"), str(folder / "new.md"),
+                   str(folder / "runs"), "--folders", str(folder)]) == 0
+    for f, text in before.items():
+        after = f.read_text()
+        assert R.read_provenance(f) == {**R.read_provenance(f), "status": "history"}
+        assert R.read_provenance(f)["revision"] == "def5678"
+        assert after.replace('"history"', '"current"').replace("status: history", "status: current") \
+            == text                                       # every other byte as it was
+    assert len(one_line.read_text().strip().splitlines()) == 1
+    assert [r["status"] for r in R.index_rows(folder) if r["name"] == "new"] == ["history"]
+    # refused whole, before any change: a status of no kind, a file without a record
+    (folder / "bare.json").write_text(json.dumps({"x": 1}))
+    with pytest.raises(SystemExit):
+        R.main(["--mark", "current", str(folder / "new.json"), str(folder / "bare.json")])
+    assert "bare.json: no provenance record to mark" in capsys.readouterr().err
+    assert R.read_provenance(folder / "new.json")["status"] == "history"
+    with pytest.raises(ValueError, match="status 'stale'"):
+        R.mark([folder / "new.json"], "stale")
+
+
 def test_the_committed_indexes_are_up_to_date():
     folders = [ROOT / f for f in R.FOLDERS]
     stale = R.stale_indexes([f for f in folders if f.is_dir()])
