@@ -1,6 +1,7 @@
 """Tunes the classical baseline (policy=impedance, lunar_exp/rl/impedance.py) over the
-randomized envelope: a Latin hypercube over the gains' bounds, then Nelder-Mead from the best
-few, on fixed episodes of the "tune" seed stream (never the evaluation episodes).
+randomized envelope: the PD's own gains, the gains conf/ carries and a Latin hypercube over the
+gains' bounds, then Nelder-Mead from the best few, on fixed episodes of the "tune" seed stream
+(never the evaluation episodes).
 
 Objective (lower is better), over the episodes, with the task's limits:
     mean(peak_lin) / lin_limit + 0.25 mean(peak_ang) / ang_limit + 4 (1 - success rate)
@@ -90,7 +91,10 @@ def main(argv=None):
     identity = np.array([(v - lo) / (hi - lo) for v, (lo, hi) in zip(
         (1.0, 1.0, 0.0, 0.0, 0.6, 0.0, 0.0), BOUNDS.values())])
     nominal = evaluate(gains_of(identity))
-    points = [identity, *latin_hypercube(args.starts, len(BOUNDS), np.random.default_rng(args.seed))]
+    # So is the tuning conf/ carries: a retune after a model change never ends worse than it.
+    carried = np.array([(cfg.controller[k] - lo) / (hi - lo) for k, (lo, hi) in BOUNDS.items()])
+    points = [identity, carried,
+              *latin_hypercube(args.starts, len(BOUNDS), np.random.default_rng(args.seed))]
     ranked = sorted(((objective(u), i, u) for i, u in enumerate(points)), key=lambda t: t[:2])
     per_start = max(1, (args.evals - len(history)) // max(1, args.refine))
     for _, _, u in ranked[:args.refine]:

@@ -477,7 +477,15 @@ def test_tune_impedance_smoke(tmp_path):
                          "--out", str(out)])
     r = json.loads(out.read_text())
     assert _provenance(out)["config_hash"]
-    assert r["budget"]["evaluations"] == 1 and set(r["best"]["gains"]) == set(tune_impedance.BOUNDS)
+    assert set(r["best"]["gains"]) == set(tune_impedance.BOUNDS)
+    # the PD's own gains and the ones conf/ carries are always starts: a retune never ends
+    # worse than the tuning in use
+    from lunar_exp.config import compose
+
+    carried = {k: round(float(v), 4) for k, v in compose([]).controller.items()
+               if k in tune_impedance.BOUNDS}
+    assert r["budget"]["evaluations"] == 2
+    assert {k: v for k, v in r["history"][1].items() if k != "objective"} == carried
 
 
 def test_make_media_refuses_a_bad_episode_in_one_line(capsys):
