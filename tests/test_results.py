@@ -305,6 +305,9 @@ def test_the_readme_headline_table_is_generated_from_the_headline_result():
     assert block == R.headline_table(ROOT / R.HEADLINE), (
         "README's headline table differs from the headline result; run "
         "python -m lunar_exp.results --readme")
+    if not (ROOT / R.HEADLINE).is_file():                 # a study still running
+        assert block.startswith("No current result")
+        return
     prov = R.read_provenance(ROOT / R.HEADLINE)
     assert prov is None or prov["status"] == "current" or "not shown" in block
 
