@@ -108,8 +108,8 @@ def policies(checkpoint: str | None) -> dict:
 
     out = {"nominal": load_policy(compose(["policy=nominal"], config_name="evaluate"))[0]}
     if checkpoint:
-        cfg = compose(["policy=checkpoint", f"checkpoint={checkpoint}"], config_name="evaluate")
-        out["learned"] = load_policy(cfg)[0]
+        out["learned"] = load_policy(compose(policy_overrides(checkpoint),
+                                             config_name="evaluate"))[0]
     return out
 
 
@@ -130,11 +130,14 @@ def tune_episodes(cfg, policy, episodes: int, seed: int, randomization=None,
 
 
 def policy_overrides(which: str) -> list[str]:
-    """Evaluate-config overrides selecting `which`: a baseline name or a checkpoint path."""
+    """Evaluate-config overrides selecting `which`: a baseline name, or a checkpoint path with
+    the action mapping it was trained with (rl.checkpoint.with_meaning: its controller gains
+    after a retune)."""
     from lunar_exp.evaluate import BASELINES
+    from lunar_exp.rl.checkpoint import with_meaning
 
-    return [f"policy={which}"] if which in BASELINES else ["policy=checkpoint",
-                                                           f"checkpoint={which}"]
+    return [f"policy={which}"] if which in BASELINES else with_meaning(
+        ["policy=checkpoint", f"checkpoint={which}"])
 
 
 def policy_episodes(overrides: list[str], episodes: int, seed: int,

@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from experiments.common import ROOT
+from experiments.common import ROOT, policy_overrides
 
 from lunar_exp.config import compose
 from lunar_exp.validate import ConfigError, validate
@@ -29,9 +29,8 @@ def main(argv=None):
     from lunar_exp.video import gl
 
     try:
-        cfg = compose([f"scenario={args.scenario}", "policy=checkpoint",
-                       f"checkpoint={args.checkpoint}", "video.slow_motion=true"],
-                      config_name="evaluate")
+        cfg = compose([f"scenario={args.scenario}", *policy_overrides(args.checkpoint),
+                       "video.slow_motion=true"], config_name="evaluate")
         validate(cfg, "evaluate")
         check_policy(cfg)
         if args.episode < 0:

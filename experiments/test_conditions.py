@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.common import RESULTS, write_result
+from experiments.common import RESULTS, policy_overrides, write_result
 from lunar_exp.analysis import tables as T
 from lunar_exp.analysis.record import record_episode
 from lunar_exp.config import compose
@@ -112,14 +112,11 @@ def load(policy: str, checkpoint: str | None):
     """-> (the policy, the overrides its actions need: a checkpoint's own action mapping, e.g.
     a residual about the nominal posture; none for the baselines)."""
     from lunar_exp.evaluate import load_policy
-    from lunar_exp.rl import checkpoint as ckpt_io
 
     if policy != "checkpoint":
         return load_policy(compose([f"policy={policy}"], config_name="evaluate"))[0], []
-    meaning = ckpt_io.meaning_overrides(ckpt_io.load(Path(checkpoint))["config"])
-    cfg = compose(["policy=checkpoint", f"checkpoint={checkpoint}", *meaning],
-                  config_name="evaluate")
-    return load_policy(cfg)[0], meaning
+    over = policy_overrides(checkpoint)
+    return load_policy(compose(over, config_name="evaluate"))[0], over[2:]
 
 
 def run(policy_name: str, policy, seed: int = 0, scenarios=SCENARIOS,

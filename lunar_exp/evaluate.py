@@ -220,7 +220,11 @@ def main() -> None:
     """The console entry point (lunar-evaluate, python -m lunar_exp.evaluate)."""
     from lunar_exp.cli import expand_video_flag, ignore_file_size_signal, precheck
 
+    from lunar_exp.rl.checkpoint import with_meaning
+
     sys.argv[1:] = expand_video_flag(sys.argv[1:])
+    given = [a for a in sys.argv[1:] if "=" in a and not a.startswith("-")]
+    sys.argv[1:] += with_meaning(given)[len(given):]     # the checkpoint's own action mapping
     precheck("evaluate", extra=check)
     ignore_file_size_signal()
     _hydra_main()

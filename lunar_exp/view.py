@@ -134,6 +134,9 @@ def main(argv=None) -> None:
         sys.exit(2)
     if any(a.startswith("-") for a in argv):
         refuse(f"view: takes key=value overrides only, not {[a for a in argv if a.startswith('-')]}")
+    from lunar_exp.rl.checkpoint import with_meaning
+
+    argv = with_meaning(argv)                              # a checkpoint's own action mapping
     precheck("view", argv, extra=check, run_dir=False)     # it writes nothing
     view(compose(argv, config_name="view"))
 

@@ -28,7 +28,7 @@ import json
 
 import numpy as np
 
-from experiments.common import write_result
+from experiments.common import policy_overrides, write_result
 from lunar_exp.config import compose
 from lunar_exp.sim import names as N
 from studies.common import add_output_options
@@ -93,8 +93,8 @@ def main(argv=None):
     from lunar_exp.envs.factory import scenario_randomization
     from lunar_exp.evaluate import load_policy, policy_config
 
-    cfg = compose([f"scenario={args.scenario}", "policy=checkpoint",
-                   f"checkpoint={args.checkpoint}"], config_name="evaluate")
+    cfg = compose([f"scenario={args.scenario}", *policy_overrides(args.checkpoint)],
+                  config_name="evaluate")
     rand = scenario_randomization(cfg)
     onset_substeps = max(1, round(args.onset_ms / 1000 / cfg.env.physics_timestep))
     limit = float(cfg.task.limits.lin_acc.limit)

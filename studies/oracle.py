@@ -48,7 +48,7 @@ import time
 
 import numpy as np
 
-from experiments.common import executor, policy_episodes, write_result
+from experiments.common import executor, policy_episodes, policy_overrides, write_result
 from experiments.tune_impedance import BOUNDS
 from lunar_exp import jsonio
 from lunar_exp.config import compose
@@ -335,8 +335,7 @@ def main(argv=None):
     plain = {"impedance": policy_episodes(CONTROLLER, n, 0, "eval")}
     plain["nominal"] = policy_episodes(["policy=nominal", "threads=1"], n, 0, "eval")
     if args.checkpoint:
-        plain["learned"] = policy_episodes(["policy=checkpoint", f"checkpoint={args.checkpoint}"],
-                                           n, 0, "eval")
+        plain["learned"] = policy_episodes(policy_overrides(args.checkpoint), n, 0, "eval")
     # the search holds its gains in float32, the plain law in float64: peaks agree to ~1e-4
     mismatch = [e["index"] for e, q in zip(eps, plain["impedance"])
                 if abs(e["tuned"]["peak_lin_acc"] - q["peak_lin_acc"]) > 1e-3]

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from experiments.common import write_result
+from experiments.common import policy_overrides, write_result
 from lunar_exp.config import compose
 from studies.common import add_output_options
 
@@ -28,7 +28,7 @@ def measure(checkpoint: str, scenario: str, episodes: int, steps: int) -> dict:
     from lunar_exp.envs.factory import make_env, scenario_randomization
     from lunar_exp.evaluate import load_policy
 
-    cfg = compose(["policy=checkpoint", f"checkpoint={checkpoint}", f"scenario={scenario}"],
+    cfg = compose([*policy_overrides(checkpoint), f"scenario={scenario}"],
                   config_name="evaluate")
     if cfg.task.action.get("base", "nominal") != "impedance" or not cfg.task.action.residual:
         raise SystemExit(f"{checkpoint}: not a residual about the controller")

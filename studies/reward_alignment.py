@@ -23,9 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.common import ROOT, policy_episodes, write_result
+from experiments.common import ROOT, policy_episodes, policy_overrides, write_result
 from lunar_exp.config import compose
-from lunar_exp.rl import checkpoint as ckpt_io
 from studies.common import add_output_options
 
 FLAT_CAP = [f"reward.terms.{b}.params.{p}" for b in ("lin_acc_barrier", "ang_acc_barrier")
@@ -81,8 +80,7 @@ def main(argv=None):
     for spec in args.checkpoint:
         name, _, path = spec.partition("=")
         path = str(ROOT / path) if not Path(path).is_absolute() else path   # from any cwd
-        base = ckpt_io.load(path)["config"]["task"]["action"].get("base", "nominal")
-        policies[name] = ["policy=checkpoint", f"checkpoint={path}", f"task.action.base={base}"]
+        policies[name] = policy_overrides(path)
     table = {v: {name: score([*pol, *rew], args.episodes, args.seed)
                  for name, pol in policies.items()} for v, rew in variants.items()}
     for v, rows in table.items():

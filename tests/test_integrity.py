@@ -290,6 +290,48 @@ def test_a_checkpoint_is_refused_under_another_meaning(monkeypatch, capsys, tmp_
     _refused(code, err, needle, tmp_path / "tr")
 
 
+def test_a_checkpoint_runs_on_its_own_controller_gains_unless_told_otherwise(
+        monkeypatch, capsys, tmp_path, checkpoint):
+    """After a retune (conf/controller changed), a residual about the controller still
+    evaluates on the gains it was trained with; a gain named on the command line is honoured
+    and then refused by the checkpoint's check, in one line."""
+    ck = torch.load(checkpoint, weights_only=True)
+    ck["config"]["task"]["action"]["base"] = "impedance"
+    ck["config"]["controller"]["stiffness_scale"] = 1.234
+    path = tmp_path / "retuned.pt"
+    torch.save(ck, path)
+    cfg = compose(ckpt_io.with_meaning(["policy=checkpoint", f"checkpoint={path}"]),
+                  config_name="evaluate")
+    assert cfg.controller.stiffness_scale == 1.234 and cfg.task.action.base == "impedance"
+    ckpt_io.load(path, cfg)
+    told = compose(ckpt_io.with_meaning(["policy=checkpoint", f"checkpoint={path}",
+                                         "controller.stiffness_scale=0.5"]), config_name="evaluate")
+    assert told.controller.stiffness_scale == 0.5
+    with pytest.raises(ckpt_io.CheckpointError, match="controller.stiffness_scale=1.234"):
+        ckpt_io.load(path, told)
+    # the command line: with the gain named, it is refused (as is, it evaluates: the slow
+    # test below)
+    code, err = _cli(monkeypatch, capsys, "lunar_exp.evaluate",
+                     ["+experiment=smoke", f"checkpoint={path}", "controller.stiffness_scale=0.5"],
+                     tmp_path / "told")
+    _refused(code, err, "controller.stiffness_scale=1.234", tmp_path / "told")
+    # a path that is no checkpoint changes nothing here (its own check reports it)
+    assert ckpt_io.with_meaning(["checkpoint=no/such.pt"]) == ["checkpoint=no/such.pt"]
+
+
+@pytest.mark.slow
+def test_the_evaluate_command_runs_a_checkpoint_on_its_own_gains(tmp_path, checkpoint):
+    ck = torch.load(checkpoint, weights_only=True)
+    ck["config"]["task"]["action"]["base"] = "impedance"
+    ck["config"]["controller"]["stiffness_scale"] = 1.234
+    torch.save(ck, tmp_path / "retuned.pt")
+    out = subprocess.run([sys.executable, "-m", "lunar_exp.evaluate", "+experiment=smoke",
+                          f"checkpoint={tmp_path / 'retuned.pt'}", "episodes=1", "media=false",
+                          f"hydra.run.dir={tmp_path / 'ev'}"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "ev" / "eval.json").is_file()
+
+
 @pytest.mark.slow
 def test_a_residual_about_the_controller_needs_its_base_and_gains(tmp_path, checkpoint):
     based = ["task.action.base=impedance"]

@@ -232,6 +232,25 @@ def meaning_overrides(config: dict) -> list[str]:
     return out
 
 
+def with_meaning(overrides) -> list[str]:
+    """overrides and, where one of them is `checkpoint=PATH` naming a readable checkpoint, that
+    checkpoint's meaning (meaning_overrides) for every key they leave unset: a checkpoint runs
+    on the action mapping it was trained with (a residual about its own controller gains after
+    a retune) unless the caller names another value, which `load` then refuses in one line. An
+    unreadable PATH is left to the checks that report it."""
+    overrides = [str(o) for o in overrides]
+    paths = [o.split("=", 1)[1] for o in overrides if o.startswith("checkpoint=")]
+    if not paths or not Path(paths[-1]).is_file():
+        return overrides
+    try:
+        ckpt = load(paths[-1])
+    except CheckpointError:
+        return overrides
+    given = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
+    return overrides + [m for m in meaning_overrides(ckpt["config"])
+                        if m.split("=", 1)[0] not in given]
+
+
 def _select(tree: dict, key: str):
     for part in key.split("."):
         tree = tree.get(part) if isinstance(tree, dict) else None
