@@ -1,7 +1,8 @@
 """Tunes the classical baseline (policy=impedance, lunar_exp/rl/impedance.py) over the
 randomized envelope: the PD's own gains, the gains conf/ carries and a Latin hypercube over the
 gains' bounds, then Nelder-Mead from the best few, on fixed episodes of the "tune" seed stream
-(never the evaluation episodes).
+(never the evaluation episodes). The result is the best point whose controller also stands
+still alone on 8 deg (STANDING).
 
 Objective (lower is better), over the episodes, with the task's limits:
     mean(peak_lin) / lin_limit + 0.25 mean(peak_ang) / ang_limit + 4 (1 - success rate)
@@ -23,6 +24,7 @@ import numpy as np
 from experiments.common import (RESULTS, latin_hypercube, nelder_mead, tune_episodes,
                                 write_json_result)
 
+from lunar_exp.analysis.stance import standing
 from lunar_exp.config import compose
 from lunar_exp.envs.factory import scenario_randomization
 from lunar_exp.evaluate import policy_config
@@ -39,6 +41,11 @@ BOUNDS = {                                  # gain: (low, high)
     "attitude_rate_gain": (-0.3, 0.6),
 }
 assert tuple(BOUNDS) == GAINS
+# The tuned controller must also stand: alone on 8 deg (the envelope's steepest slope, no
+# rocks), the base moves less than 5 mm over the last 4 s of the episode and turns slower than
+# 5 mm/s after 6 s (analysis.stance.standing).
+STANDING = ["randomization=none", "env.slope=8"]
+STAND_MOTION_MM, STAND_SPEED_MM_S = 5.0, 5.0
 
 
 def gains_of(u: np.ndarray) -> dict:
@@ -99,7 +106,19 @@ def main(argv=None):
     per_start = max(1, (args.evals - len(history)) // max(1, args.refine))
     for _, _, u in ranked[:args.refine]:
         nelder_mead(objective, u, per_start)
-    best = min(history, key=lambda h: h["objective"])
+    # The best point that also stands: the controller alone (zero residual) on the envelope's
+    # steepest slope comes to rest and stays (STANDING), which the objective cannot see (the
+    # search's episodes end at success).
+    checked = []
+    for h in sorted(history, key=lambda h: h["objective"]):
+        st = standing(compose(STANDING + [f"controller.{k}={v}" for k, v in h["gains"].items()]))
+        checked.append({"objective": round(h["objective"], 4), **st})
+        if st["motion_mm"] < STAND_MOTION_MM and st["speed_mm_s"] < STAND_SPEED_MM_S:
+            best = h
+            break
+    else:
+        raise SystemExit("tune_impedance: no evaluated gains stand still on "
+                         f"{' '.join(STANDING)}; widen the search")
     result = {
         "question": "The classical baseline's gains, tuned over the randomized envelope",
         "objective": "mean(peak_lin)/lin_limit + 0.25 mean(peak_ang)/ang_limit + 4 (1 - success)",
@@ -108,6 +127,8 @@ def main(argv=None):
         "budget": {"evaluations": len(history), "starts": args.starts, "refined": args.refine,
                    "wall_s": round(time.time() - t0, 1)},
         "bounds": BOUNDS, "nominal": nominal, "best": best,
+        "standing": {"config": STANDING, "motion_mm_below": STAND_MOTION_MM,
+                     "speed_mm_s_below": STAND_SPEED_MM_S, "checked_best_first": checked},
         "history": [{"objective": round(h["objective"], 4), **h["gains"]} for h in history],
     }
     write_json_result(args.out, result, config=cfg)

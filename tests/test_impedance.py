@@ -119,6 +119,17 @@ def test_conf_carries_the_tuned_gains(cfg):
 
 
 @pytest.mark.slow
+def test_the_tuned_controller_stands_still_on_the_steepest_slope():
+    """The default base alone (zero residual) on 8 deg: at rest by the last 4 s of the episode
+    (tune_impedance picks only gains that do, STANDING)."""
+    from experiments.tune_impedance import STAND_MOTION_MM, STAND_SPEED_MM_S, STANDING
+    from lunar_exp.analysis.stance import standing
+
+    st = standing(compose(STANDING))
+    assert st["seconds"] == 8.0
+    assert st["motion_mm"] < STAND_MOTION_MM and st["speed_mm_s"] < STAND_SPEED_MM_S, st
+
+
 def test_a_zero_residual_about_the_controller_lands_as_the_controller(cfg):
     """task.action.base=impedance: the env adds the controller's action to the policy's, so a
     zero policy lands exactly as policy=impedance does on the nominal base."""

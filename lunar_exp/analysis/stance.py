@@ -80,3 +80,30 @@ def landing(cfg, seconds: float = 8.0, **episode) -> dict:
         slip.append(s)
         base.append(np.linalg.norm(d.qvel[c.index.free_dof:c.index.free_dof + 3]))
     return {"dt": cfg.env.control_timestep, "base_speed": np.array(base), "slip_speed": np.array(slip)}
+
+
+def standing(cfg, motion_from_s: float = 4.0, speed_from_s: float = 6.0) -> dict:
+    """The env of `cfg` without a policy (zero actions: its base alone, the controller on
+    task.action.base=impedance), one episode from its start to its end on the reference
+    stepper: the base's net motion from `motion_from_s` to the end (mm) and its top speed from
+    `speed_from_s` on (mm/s): whether the stance comes to rest and stays there."""
+    from lunar_exp.envs.composer_env import make_composer_env
+    from lunar_exp.sim import names as N
+
+    env = make_composer_env(cfg, seed=0)
+    ts, layout = env.reset(), env.task.compiled.layout
+    pos, vel = [], []
+    while not ts.last():
+        ts = env.step(np.zeros(env.action_spec().shape))
+        last = env.task.last_substep_sensors[-1]
+        pos.append(layout.get(last, N.S_POS).copy())
+        vel.append(layout.get(last, N.S_LINVEL).copy())
+    dt = cfg.env.control_timestep
+    pos, vel = np.array(pos), np.array(vel)
+    if len(pos) * dt <= max(motion_from_s, speed_from_s):
+        raise ValueError(f"the episode ended at {len(pos) * dt:.2f} s, before "
+                         f"{max(motion_from_s, speed_from_s)} s")
+    return {"motion_mm": float(1000 * np.linalg.norm(pos[-1] - pos[int(motion_from_s / dt) - 1])),
+            "speed_mm_s": float(1000 * np.linalg.norm(vel[int(speed_from_s / dt):], axis=1).max()),
+            "seconds": round(len(pos) * dt, 3)}
+
