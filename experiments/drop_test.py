@@ -89,7 +89,8 @@ def main(argv=None):
                      for r in rows)
     pitch = " and ".join(f"{r['pitch_last_2s_deg']:.1f} deg at {r['vertical_velocity']} m/s"
                          for r in sloped)
-    md = (HEADER.format(mass=cfg.robot.total_mass, phi=soil.internal_friction_angle, k=soil.stiffness_modulus)
+    md = (HEADER.format(mass=cfg.robot.total_mass, phi=soil.internal_friction_angle,
+                        k=soil.stiffness_modulus)
           + table(rows) + "\n"
           + FOOTER.format(ends=ends, abort=lim.lin_acc.abort, measure=cfg.task.impact_measure,
                           reads=FREE_FALL_READS[cfg.task.impact_measure],

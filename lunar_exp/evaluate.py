@@ -219,7 +219,6 @@ def check(cfg) -> None:
 def main() -> None:
     """The console entry point (lunar-evaluate, python -m lunar_exp.evaluate)."""
     from lunar_exp.cli import expand_video_flag, ignore_file_size_signal, precheck
-
     from lunar_exp.rl.checkpoint import with_meaning
 
     sys.argv[1:] = expand_video_flag(sys.argv[1:])

@@ -17,9 +17,10 @@ as its top-level "provenance" key, a Markdown one as its first block (an HTML co
 `python -m lunar_exp.results` writes each results folder's INDEX.md (one row per result: its
 .json, .md and .png together, with its question, command, revision, date, status and links);
 `--check` exits 1 where an INDEX.md is out of date; `--mark STATUS PATH...` first gives results
-a new status (`mark`); `--readme` rewrites the README's headline
-table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline result and its
-ablation table (between ABLATION_BEGIN and ABLATION_END) from the current ablation report.
+a new status (`mark`: a result made on an earlier model becomes history); `--readme` rewrites
+the README's headline table (between HEADLINE_BEGIN and HEADLINE_END) from the current headline
+result and its ablation table (between ABLATION_BEGIN and ABLATION_END) from the current
+ablation report.
 """
 from __future__ import annotations
 

@@ -247,8 +247,9 @@ def test_mark_changes_the_status_and_nothing_else(folder, capsys):
         after = f.read_text()
         assert R.read_provenance(f) == {**R.read_provenance(f), "status": "history"}
         assert R.read_provenance(f)["revision"] == "def5678"
-        assert after.replace('"history"', '"current"').replace("status: history", "status: current") \
-            == text                                       # every other byte as it was
+        undone = after.replace('"history"', '"current"').replace("status: history",
+                                                                  "status: current")
+        assert undone == text                             # every other byte as it was
     assert len(one_line.read_text().strip().splitlines()) == 1
     assert [r["status"] for r in R.index_rows(folder) if r["name"] == "new"] == ["history"]
     # refused whole, before any change: a status of no kind, a file without a record

@@ -106,4 +106,3 @@ def standing(cfg, motion_from_s: float = 4.0, speed_from_s: float = 6.0) -> dict
     return {"motion_mm": float(1000 * np.linalg.norm(pos[-1] - pos[int(motion_from_s / dt) - 1])),
             "speed_mm_s": float(1000 * np.linalg.norm(vel[int(speed_from_s / dt):], axis=1).max()),
             "seconds": round(len(pos) * dt, 3)}
-
