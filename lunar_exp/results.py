@@ -366,7 +366,9 @@ def index_rows(folder: Path | str) -> list[dict]:
     folder = Path(folder)
     rows = []
     for name, files in _results(folder).items():
-        whole = [p for p in files if _part_of(p) is None]
+        # a part whose whole is not (yet) written, a study's record before its report, stands
+        # as a result of its own
+        whole = [p for p in files if (w := _part_of(p)) is None or not w.is_file()]
         prov = None
         for p in whole:
             prov = prov or read_provenance(p)

@@ -214,6 +214,8 @@ def test_a_result_s_parts_are_one_row_with_a_link_to_their_folder(folder):
     R.write_json(folder / "runs" / "stray.json", {"part_of": "../none.json"}, prov)
     rows = {r["name"]: r for r in R.index_rows(folder)}
     assert "runs/a-s0" not in rows and "runs/stray" in rows       # its whole does not exist
+    assert rows["runs/stray"]["status"] == "current" and rows["runs/stray"]["provenance"]
+    assert rows["runs/stray"]["files"] == ["runs/stray.json"] and not rows["runs/stray"]["parts"]
     assert rows["new"]["parts"] == ["runs/a-s0.json", "runs/a-s1.json"]
     assert rows["new"]["files"] == ["new.json", "new.md", "new.png"]
     assert rows["new"]["question"] == "Does it land softer?"
